@@ -53,24 +53,78 @@ def _seed(text: str) -> int:
     return v
 
 
+def _seeds(text: str) -> tuple[int, ...] | int:
+    """``--seeds``: a count N >= 1, or a comma-separated list of distinct seeds >= 0."""
+    if "," not in text:
+        n = _seed(text)
+        if n < 1:
+            raise argparse.ArgumentTypeError(f"expected a count >= 1 or a list, got {text!r}")
+        return n
+    seeds = tuple(_seed(t.strip()) for t in text.split(",") if t.strip())
+    if not seeds or len(set(seeds)) != len(seeds):
+        raise argparse.ArgumentTypeError(f"expected distinct seeds, got {text!r}")
+    return seeds
+
+
+#: Built-in names shown in the help (kept in step with the scorers by a test).
+_LOCALIZER_NAMES = ("dead_reckoning", "scan_odometry", "ekf_cox", "ekf_icl", "mcl", "mcl_beam",
+                    "mcl_global")
+_FILTER_NAMES = ("median", "shadow", "speckle", "speckle_radius", "line")
+
+
 def _parser() -> argparse.ArgumentParser:
     p = _Parser(prog="scanbench", description="A simulated-lidar testbed.")
     sub = p.add_subparsers(dest="command", required=True, parser_class=_Parser)
 
-    r = sub.add_parser("run", help="run a scenario and print a summary")
+    r = sub.add_parser(
+        "run", help="run a scenario, score algorithms on it and print a summary",
+        description="Simulate a scenario and score built-in or user algorithms on it. An "
+        "algorithm is a built-in name or an import path module:attribute (the current "
+        "directory is importable). Without --world, --tracker alone runs the tracking "
+        "scenario (a stationary SICK TiM571 in 'hall' with about 10 people, 60 s); "
+        "otherwise the office tour among a few people (30 s), which also suits --localizer. "
+        "Exit code 0 even when an algorithm fails (its failure is reported), unless "
+        "--strict; 2 for bad arguments.")
     r.add_argument("--world", default=None,
-                   help="built-in world name or world file (default: the office tour)")
+                   help="built-in world name or world file (default: the office tour, or "
+                        "'hall' for --tracker alone)")
     r.add_argument("--sensor", default=None, help="sensor preset (see `scanbench sensors`)")
     r.add_argument("--noise", choices=("default", "none"), default="default",
                    help="the sensor's own noise model, or none")
     r.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
+    r.add_argument("--seeds", type=_seeds, default=None, metavar="N|LIST",
+                   help="run over N seeds from --seed on, or over a comma-separated list "
+                        "(e.g. 0,3,7); scores are the mean and spread over the seeds")
     r.add_argument("--people", type=_seed, default=None, metavar="N",
-                   help="people in the world at the start (0: none; default 4)")
+                   help="people in the world at the start (0: none; default 4, or about 10 "
+                        "in the tracking scenario)")
     r.add_argument("--duration", type=_positive_float, default=None,
-                   help="simulated seconds (default 30)")
+                   help="simulated seconds (default 30; 60 in the tracking scenario)")
+    r.add_argument("--localizer", action="append", default=[], metavar="NAME",
+                   help="score a localiser (repeatable): built-in "
+                        f"{', '.join(_LOCALIZER_NAMES)}, or module:Class (a class or factory "
+                        "taking a LocalizerContext, or an object following "
+                        "processing.localization.Localizer)")
+    r.add_argument("--tracker", default=None, metavar="NAME",
+                   help="score a people tracker: 'default' (the people pipeline), or "
+                        "module:attr (an object with update(scan) -> tracks, a class or "
+                        "factory building one, or PipelineParams)")
+    r.add_argument("--filter", default=None, metavar="NAME",
+                   help="apply a scan filter before the other algorithms and score it: "
+                        f"{', '.join(_FILTER_NAMES)}, or module:function (Scan -> Scan)")
+    r.add_argument("--features", action="store_true",
+                   help="score the line extractors and corners (and, without --filter, the "
+                        "built-in filters) on every 4th scan")
+    r.add_argument("--json", type=Path, default=None, metavar="FILE",
+                   help="write the scores, the scenario, the seeds and package versions")
+    r.add_argument("--details", action="store_true",
+                   help="also print each scorer's own tables for the first seed")
+    r.add_argument("--strict", action="store_true",
+                   help="exit code 1 when an algorithm failed on any seed")
     r.add_argument("--out", type=Path, default=None,
-                   help="directory to save the recording in (recording.npz)")
-    r.add_argument("--rrd", type=Path, default=None, help="write a rerun recording here")
+                   help="directory to save the (first seed's) recording in (recording.npz)")
+    r.add_argument("--rrd", type=Path, default=None,
+                   help="write a rerun recording of the first seed's run here")
     r.add_argument("--no-progress", action="store_true", help="never show a progress bar")
 
     sub.add_parser("worlds", help="list the built-in worlds and their purpose")
@@ -131,43 +185,96 @@ def _cmd_view(args) -> int:
 
 
 def _cmd_run(args) -> int:
-    from sim.scenario import DEFAULT_SCENARIO, run
+    from sim import evaluate as ev
+
+    try:
+        localizers = [ev.localizer_choice(t) for t in args.localizer]
+        tracker = None if args.tracker is None else ev.tracker_choice(args.tracker)
+        scan_filter = None if args.filter is None else ev.filter_choice(args.filter)
+    except ev.PluginError as exc:
+        raise _UsageError(str(exc)) from None
+    dup = sorted({t for t in args.localizer if args.localizer.count(t) > 1})
+    if dup:
+        raise _UsageError(f"--localizer {dup[0]}: given twice")
+    scenario = _run_scenario(args, tracking=tracker is not None and not localizers)
+    spec = scenario.world_spec()  # fail on a bad world before anything runs
+    scenario.lidar_spec()
+    if tracker is not None and scenario.crowd is None:
+        raise _UsageError("--tracker: the scenario has no people to track (--people 0)")
+    if args.out is not None and args.out.exists() and not args.out.is_dir():
+        raise _UsageError(f"--out {args.out}: exists and is not a directory")
+    for flag, path in (("--json", args.json), ("--rrd", args.rrd)):
+        if path is not None and not path.parent.is_dir():
+            raise _UsageError(f"{flag} {path}: directory {path.parent} does not exist")
+    if isinstance(args.seeds, tuple):
+        seeds = args.seeds
+    else:
+        seeds = tuple(range(args.seed, args.seed + (args.seeds or 1)))
+
+    with _Progress(enabled=not args.no_progress and sys.stderr.isatty()) as progress:
+        result = ev.evaluate(scenario.replace(world=spec), seeds, localizers=localizers,
+                             tracker=tracker, scan_filter=scan_filter, features=args.features,
+                             progress=progress.update)
+    recording = result.first["recording"]
+    print(_summary(recording, result.runs[0].wall_seconds))
+    for r in result.runs[1:]:
+        print(f"seed {r.seed}: steps {r.steps}   scans {r.scans}   collisions {r.collisions}"
+              f"   people seen {r.people_seen}   {r.wall_seconds:.2f} s wall")
+    if args.details:
+        for key in ("filter", "localization", "tracking", "features"):
+            report = result.first.get(key)
+            if report is not None and hasattr(report, "format_table"):
+                print()
+                print(report.format_table())
+    table = result.format_table() if result.rows or result.failures else None
+    if table is not None:
+        print()
+        print(table)
+    if args.out is not None:
+        args.out.mkdir(parents=True, exist_ok=True)
+        path = recording.save(args.out / "recording.npz")
+        print(f"recording: {path}")
+    if args.json is not None:
+        tmp = args.json.with_name(args.json.name + ".part")
+        tmp.write_text(json.dumps(result.to_dict(), indent=1, allow_nan=False) + "\n",
+                       encoding="utf-8")
+        tmp.replace(args.json)
+        print(f"json: {args.json}")
+    if args.rrd is not None:
+        from sim.viz import write_run_rrd
+
+        first = result.first
+        print("rerun: " + str(write_run_rrd(
+            recording, spec, args.rrd, localization=first.get("localization"),
+            features=first.get("features"), tracking=first.get("tracking"), scores=table)))
+    return 1 if args.strict and not result.ok else 0
+
+
+def _run_scenario(args, *, tracking: bool):
+    """The scenario of ``scanbench run`` from its arguments (seed: ``--seed``)."""
+    from sim.people_spec import CrowdSpec
+    from sim.scenario import DEFAULT_SCENARIO
 
     changes = {"seed": args.seed, "noise": args.noise}
+    if tracking and args.world is None:
+        from sim.score_tracking import TRACKING_SCENARIO, hall_crowd
+
+        base = TRACKING_SCENARIO.replace(duration=60.0)
+        crowd = None if args.people == 0 else hall_crowd(args.people or 10)
+    else:
+        base = DEFAULT_SCENARIO
+        crowd = None if args.people == 0 else (
+            CrowdSpec(initial=args.people, arrival_rate=0.01 * args.people) if args.people
+            else base.crowd)
+    if args.people is not None:
+        changes["crowd"] = crowd
     if args.world is not None:
         changes["world"] = args.world
     if args.sensor is not None:
         changes["sensor"] = args.sensor
     if args.duration is not None:
         changes["duration"] = args.duration
-    if args.people is not None:
-        from sim.people_spec import CrowdSpec
-
-        changes["crowd"] = (
-            None if args.people == 0
-            else CrowdSpec(initial=args.people, arrival_rate=0.01 * args.people)
-        )
-    scenario = DEFAULT_SCENARIO.replace(**changes)
-    spec = scenario.world_spec()  # fail on a bad world before anything runs
-    scenario.lidar_spec()
-    if args.out is not None and args.out.exists() and not args.out.is_dir():
-        raise _UsageError(f"--out {args.out}: exists and is not a directory")
-
-    start = time.perf_counter()
-    with _Progress(enabled=not args.no_progress and sys.stderr.isatty()) as progress:
-        recording = run(scenario.replace(world=spec), progress=progress.update)
-    wall = time.perf_counter() - start
-
-    print(_summary(recording, wall))
-    if args.out is not None:
-        args.out.mkdir(parents=True, exist_ok=True)
-        path = recording.save(args.out / "recording.npz")
-        print(f"recording: {path}")
-    if args.rrd is not None:
-        from sim.viz import write_rrd
-
-        print(f"rerun: {write_rrd(recording, spec, args.rrd)}")
-    return 0
+    return base.replace(**changes)
 
 
 def _summary(recording, wall: float) -> str:

@@ -696,12 +696,14 @@ class _Scorer:
     """Runs the pipeline scan by scan and keeps what scoring needs."""
 
     def __init__(self, *, world: str, sensor: str, params: PipelineParams | None,
-                 threshold: float, max_occlusion: float, mask: MapStaticMask | None) -> None:
+                 threshold: float, max_occlusion: float, mask: MapStaticMask | None,
+                 tracker=None) -> None:
         self.world, self.sensor = world, sensor
         self.threshold, self.max_occlusion = threshold, max_occlusion
         self.mask = None if mask is None else _LocalisedMask(mask)
-        self.pipe = StationaryPipeline(TRACKING_PARAMS if params is None else params,
-                                       static_mask=self.mask)
+        # A user's tracker replaces the pipeline; it gets no map mask (see score_tracking).
+        self.pipe = tracker if tracker is not None else StationaryPipeline(
+            TRACKING_PARAMS if params is None else params, static_mask=self.mask)
         self.n_scans = 0
         self.scan_time = math.nan
         self.seconds = 0.0
@@ -726,6 +728,8 @@ class _Scorer:
             to_world = sensor
             out = self.pipe.update(scan)
         self.seconds += time.perf_counter() - t0
+        if not isinstance(out, PipelineOutput):
+            out = _tracker_output(out, scan, self.n_scans)
         self.n_scans += 1
         self.scan_time = scan.scan_time if scan.scan_time > 0 else self.scan_time
         if not out.trained:
@@ -796,6 +800,80 @@ class _Scorer:
             leg_detection=MappingProxyType(legs_d), person_detection=MappingProxyType(people_d),
             occlusion=MappingProxyType(_occlusion(truth)), pipeline_seconds=self.seconds,
         )  # fmt: skip
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class _Detections:
+    """No detections: what a user's tracker reports besides its tracks."""
+
+    positions: np.ndarray
+    scores: np.ndarray
+    n_legs: np.ndarray
+
+    def __len__(self) -> int:
+        return int(self.positions.shape[0])
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class _Track:
+    id: int
+    position: np.ndarray
+    velocity: np.ndarray
+
+
+@dataclass(frozen=True, slots=True, eq=False)
+class _TrackerOutput:
+    """A user tracker's result for one scan, in the shape `_Scorer.add` reads."""
+
+    trained: bool
+    legs: _Detections
+    people: _Detections
+    confirmed: tuple[_Track, ...]
+
+
+def _tracker_output(result, scan: Scan, index: int) -> _TrackerOutput:
+    """Check and normalise what a user's ``tracker.update`` returned for scan ``index``.
+
+    Accepted: a sequence of tracks or an object with ``.tracks`` (and optionally
+    ``.trained``, False while the tracker is still learning: the scan is then not scored).
+    A track has an int ``id`` and a finite ``position`` (2,) in metres, optionally a finite
+    ``velocity`` (2,) in m/s (zero when absent) and ``confirmed`` (only confirmed tracks are
+    scored; True when absent). Ids must be distinct within a scan.
+    """
+    where = f"scan {index} (t = {scan.stamp:.3f} s)"
+    trained = getattr(result, "trained", True)
+    tracks = getattr(result, "tracks", result)
+    if isinstance(tracks, str | bytes) or not hasattr(tracks, "__iter__"):
+        raise TypeError(f"{where}: tracker.update must return a sequence of tracks (objects "
+                        "with id and position) or an object with .tracks, got "
+                        f"{type(result).__name__}")
+    out = []
+    for k, t in enumerate(tracks):
+        if not getattr(t, "confirmed", True):
+            continue
+        tid = getattr(t, "id", None)
+        if isinstance(tid, bool) or not isinstance(tid, int | np.integer):
+            raise TypeError(f"{where}: track {k} must have an int id, got {tid!r} "
+                            f"({type(t).__name__})")
+        vectors = []
+        for name in ("position", "velocity"):
+            value = getattr(t, name, None)
+            if value is None and name == "velocity":
+                value = (0.0, 0.0)
+            try:
+                v = np.array(value, dtype=np.float64)
+            except (TypeError, ValueError):
+                v = None
+            if v is None or v.shape != (2,) or not np.all(np.isfinite(v)):
+                raise ValueError(f"{where}: track {tid} {name} must be 2 finite numbers, got "
+                                 f"{value!r}")
+            vectors.append(v)
+        out.append(_Track(int(tid), *vectors))
+    ids = [t.id for t in out]
+    if len(set(ids)) != len(ids):
+        raise ValueError(f"{where}: track ids must be distinct within a scan, got {ids}")
+    none = _Detections(np.zeros((0, 2)), np.zeros(0), np.zeros(0, dtype=np.int64))
+    return _TrackerOutput(bool(trained), none, none, tuple(out))
 
 
 def _ro(a: np.ndarray) -> np.ndarray:
@@ -900,7 +978,7 @@ def _world_of(recording: Recording, spec) -> worlds.WorldSpec:
 def score_tracking(recording: Recording, *, params: PipelineParams | None = None,
                    threshold: float = 0.75, moving: bool | None = None,
                    max_occlusion: float = 1.0,
-                   spec: worlds.WorldSpec | None = None) -> TrackingReport:
+                   spec: worlds.WorldSpec | None = None, tracker=None) -> TrackingReport:
     """Run the people pipeline over a recording's scans and score it against its people.
 
     Parameters
@@ -919,6 +997,17 @@ def score_tracking(recording: Recording, *, params: PipelineParams | None = None
         Longest occlusion kept in the ``"coast"`` ground truth, seconds, >= 0.
     spec : worlds.WorldSpec, optional
         The world (for ``moving``); read from the recording's metadata when omitted.
+    tracker : object, optional
+        A tracker to score instead of the pipeline (then ``params`` must be None), used
+        as the pipeline is: ``tracker.update(scan)`` for a stationary sensor (tracks in the
+        sensor frame), ``tracker.update(scan, pose)`` for a moving one (``pose``: the
+        sensor's odometry pose; tracks in the odometry frame; no map mask is given). It
+        returns a `PipelineOutput`, a sequence of tracks or an object with ``.tracks``: a
+        track has an int ``id``, a finite ``position`` (2,) in metres and optionally
+        ``velocity`` (2,) in m/s and ``confirmed`` (only confirmed tracks are scored); an
+        object with ``trained == False`` marks a scan it is still learning on (not
+        scored). Trackers that return no `PipelineOutput` have no leg and person
+        detections to score. The tracker is used in the state it is in.
 
     Returns
     -------
@@ -929,6 +1018,9 @@ def score_tracking(recording: Recording, *, params: PipelineParams | None = None
     ValueError
         If the recording has no scans or no people (its scenario had no crowd), or
         ``threshold`` / ``max_occlusion`` are out of range.
+    TypeError, ValueError
+        When ``tracker.update`` returns anything else (the message names the scan); what
+        the tracker raises is passed on.
 
     Examples
     --------
@@ -938,6 +1030,12 @@ def score_tracking(recording: Recording, *, params: PipelineParams | None = None
         raise TypeError(f"recording must be a sim.recording.Recording, got "
                         f"{type(recording).__name__}")  # fmt: skip
     threshold, max_occlusion = _check(threshold, max_occlusion)
+    if tracker is not None:
+        if params is not None:
+            raise ValueError("give params (for the pipeline) or tracker, not both")
+        if not callable(getattr(tracker, "update", None)):
+            raise TypeError(f"tracker must have an update(scan) method, got "
+                            f"{type(tracker).__name__}")
     if recording.num_scans == 0:
         raise ValueError("recording has no scans to score")
     meta = recording.metadata
@@ -955,7 +1053,8 @@ def score_tracking(recording: Recording, *, params: PipelineParams | None = None
         mount = Pose2D(*world.sensor_mount)
         mask = _map_mask(world)
     scorer = _Scorer(world=str(meta.get("world_name", "?")), sensor=str(sensor), params=params,
-                     threshold=threshold, max_occlusion=max_occlusion, mask=mask)
+                     threshold=threshold, max_occlusion=max_occlusion, mask=mask,
+                     tracker=tracker)
     times = recording.times
     mid = (recording.beam_angles.size - 1) // 2
     for i in range(recording.num_scans):

@@ -127,6 +127,15 @@ path                              archetype     rows    content
 ``map/tracking/tracks``           Points2D      frame   confirmed tracks, labelled with the id
 ``map/tracking/tracks/velocity``  Arrows2D      frame   their velocity over one second
 ================================  ============  ======  ==========================================
+
+`log_tracking_metrics` adds the time series ``metrics/tracking/tracks`` (confirmed tracks),
+``metrics/tracking/visible_people`` and ``metrics/tracking/people_in_view`` (Scalars, one row
+per frame).
+
+`write_run_rrd` writes a whole ``scanbench run`` into one file: the world and the episode as
+`write_rrd` does, the people, and the localisation, feature and tracking reports given, plus
+the score table as a text document at ``scores``; its layout (`run_blueprint`) adds a
+time-series view per report present.
 """
 
 from __future__ import annotations
@@ -1605,3 +1614,168 @@ def log_tracking(stream: rr.RecordingStream, report) -> None:
 
 __all__ += ["DETECTION_CLASSES", "TRACKING_STATUS_CLASSES", "id_colors", "log_people",
             "log_tracking"]  # fmt: skip
+
+
+# -- a whole run: episode, people and every scorer's report on one timeline --------------------
+
+
+def log_tracking_metrics(stream: rr.RecordingStream, report) -> None:
+    """Time series of a tracking report, one row per scored scan at its stamp.
+
+    ``metrics/tracking/tracks`` (confirmed tracks), ``metrics/tracking/visible_people``
+    (people with a measured leg beam) and ``metrics/tracking/people_in_view`` (people in
+    the sensor's field of view and range, or seen).
+
+    Parameters
+    ----------
+    stream : rerun.RecordingStream
+        Where to log.
+    report : sim.score_tracking.TrackingReport
+        A scored run.
+    """
+    _check_stream(stream)
+    _check_tracking_report(report)
+    stamps = np.asarray(report.stamps, dtype=np.float64)
+    if stamps.size == 0:
+        return
+    truth = report.truth
+    frame = truth.frame_index
+    n = stamps.size
+    visible = np.bincount(frame[truth["status"] == 0], minlength=n)
+    in_view = np.bincount(frame[truth["status"] != 3], minlength=n)
+    _scalar_series(stream, "metrics/tracking/tracks", stamps, report.tracks.counts,
+                   name="confirmed tracks", color=(255, 200, 40))
+    _scalar_series(stream, "metrics/tracking/visible_people", stamps, visible,
+                   name="visible people", color=(90, 200, 120))
+    _scalar_series(stream, "metrics/tracking/people_in_view", stamps, in_view,
+                   name="people in view", color=(128, 128, 128))
+
+
+def run_blueprint(spec=None, *, localization: bool = False, features: bool = False,
+                  tracking: bool = False, scores: bool = False) -> rrb.Blueprint:
+    """The layout of a run's recording: `blueprint`'s views plus one per scorer present.
+
+    Parameters
+    ----------
+    spec : worlds.WorldSpec or None
+        Frames the map view on the world when given.
+    localization, features, tracking : bool
+        Add a time-series view of ``metrics/localization/**`` (position and heading
+        errors), ``metrics/features/**`` (line and corner rates) or ``metrics/tracking/**``
+        (tracks and people per scan); the episode's ``metrics`` view leaves them out.
+    scores : bool
+        Add a text view of the score table (``scores``).
+
+    Returns
+    -------
+    rerun.blueprint.Blueprint
+    """
+    base = blueprint(spec)
+    map_view = base.root_container.contents[0]
+    extra = [(localization, "localization", "localisation errors"),
+             (features, "features", "features"), (tracking, "tracking", "tracking")]
+    skip = ["- /metrics/beam_kinds", "- /metrics/valid_beam_fraction"]
+    views = []
+    for present, key, title in extra:
+        if present:
+            views.append(rrb.TimeSeriesView(origin="/metrics", contents=[f"/metrics/{key}/**"],
+                                            name=title))
+            skip.append(f"- /metrics/{key}/**")
+    beams = rrb.TimeSeriesView(
+        origin="/metrics",
+        contents=["/metrics/beam_kinds", "/metrics/valid_beam_fraction"],
+        name="beams",
+    )
+    motion = rrb.TimeSeriesView(origin="/metrics", contents=["/metrics/**", *skip],
+                                name="metrics")
+    docs = [rrb.TextDocumentView(origin="/episode", name="episode")]
+    if scores:
+        docs.append(rrb.TextDocumentView(origin="/scores", name="scores"))
+    series = [beams, motion, *views]
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            map_view,
+            rrb.Vertical(*series, rrb.Tabs(*docs), row_shares=[2] * len(series) + [1]),
+            column_shares=[3, 2],
+        ),
+        rrb.TimePanel(timeline=TIMELINE),
+        collapse_panels=False,
+    )
+
+
+def write_run_rrd(recording: Recording, spec, path: str | Path, *, localization=None,
+                  features=None, tracking=None, scores: str | None = None,
+                  application_id: str = "scanbench", recording_id: str | None = None) -> Path:
+    """Write a whole run to one ``.rrd`` file: the episode and every report, one timeline.
+
+    The world and the episode as `write_rrd` writes them (walls, true robot pose, odometry,
+    scans coloured by corruption, metrics, summary), the true people (`log_people`, when
+    the recording has people), and, where given, the localisation report
+    (`log_localization`: truth, estimates with covariance ellipses, particles, errors), the
+    feature report (`log_features`: extracted lines and corners over the visible walls) and
+    the tracking report (`log_tracking` and `log_tracking_metrics`: detections, tracks in
+    stable per-id colours, counts per scan); ``scores`` is stored as a text document
+    (``scores``). The layout is `run_blueprint` with the views of what is present.
+
+    Parameters
+    ----------
+    recording : sim.recording.Recording
+        The episode.
+    spec : worlds.WorldSpec
+        Its world.
+    path : str or pathlib.Path
+        Output file; its directory must exist. Replaced if present.
+    localization : sim.score_localization.LocalizationReport, optional
+    features : sim.score_features.FeatureReport, optional
+    tracking : sim.score_tracking.TrackingReport, optional
+        Reports of the same recording (their times are the recording's).
+    scores : str, optional
+        The score table as text (`sim.evaluate.Evaluation.format_table`).
+    application_id, recording_id : str
+        See `create_stream`.
+
+    Returns
+    -------
+    pathlib.Path
+        ``path``.
+    """
+    _check_recording(recording)
+    _check_spec(spec)
+    if localization is not None:
+        _check_report(localization)
+    if tracking is not None:
+        _check_tracking_report(tracking)
+    if features is not None and not hasattr(features, "scans"):
+        raise TypeError(
+            f"features must be a sim.score_features.FeatureReport, got {type(features).__name__}"
+        )
+    if scores is not None and not isinstance(scores, str):
+        raise TypeError(f"scores must be a str or None, got {type(scores).__name__}")
+    radius = _positive(spec.robot.footprint_radius, "spec.robot.footprint_radius")
+    mount = getattr(spec, "sensor_mount", None)
+    bp = run_blueprint(spec, localization=localization is not None,
+                       features=features is not None, tracking=tracking is not None,
+                       scores=scores is not None)
+    path = Path(path)
+    with rrd_stream(path, blueprint=bp, application_id=application_id,
+                    recording_id=recording_id) as stream:
+        log_world(stream, spec)
+        log_episode(stream, recording, robot_radius=radius,
+                    sensor_mount=None if mount is None else tuple(mount))
+        log_people(stream, recording)
+        if localization is not None:
+            log_localization(stream, localization)
+        if features is not None:
+            log_features(stream, features)
+        if tracking is not None:
+            log_tracking(stream, tracking)
+            log_tracking_metrics(stream, tracking)
+        log_summary(stream, recording, spec)
+        if scores is not None:
+            stream.log("scores", rr.TextDocument(f"```\n{scores}\n```",
+                                                 media_type=rr.MediaType.MARKDOWN),
+                       static=True)
+    return path
+
+
+__all__ += ["log_tracking_metrics", "run_blueprint", "write_run_rrd"]

@@ -474,3 +474,132 @@ def test_open_viewer_runs_the_command(monkeypatch, rrd):
     proc = viz.open_viewer(rrd)
     assert started == [viz.viewer_command(rrd)]
     assert proc.returncode == 0
+
+
+# -- a whole run: write_run_rrd ------------------------------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def run_reports():
+    """A 2 s office tour among 3 people, with a localiser, features and tracking scored."""
+    from sim.people_spec import CrowdSpec
+    from sim.scenario import Scenario, run
+    from sim.score_features import score_features
+    from sim.score_localization import evaluate_localizers
+    from sim.score_tracking import score_tracking
+
+    scenario = Scenario(duration=2.0, sensor="rplidar_a1", seed=2,
+                        crowd=CrowdSpec(initial=3, arrival_rate=0.0))
+    spec = scenario.world_spec()
+    rec = run(scenario.replace(world=spec))
+    return {
+        "recording": rec, "spec": spec,
+        "localization": evaluate_localizers(rec, spec, ["dead_reckoning", "mcl"]),
+        "features": score_features(rec, spec, every=4, extractors=("split_and_merge",),
+                                   filters=()),
+        "tracking": score_tracking(rec, spec=spec),
+    }
+
+
+@pytest.fixture(scope="module")
+def run_rrd(tmp_path_factory, run_reports) -> Path:
+    r = run_reports
+    path = tmp_path_factory.mktemp("run") / "run.rrd"
+    out = viz.write_run_rrd(r["recording"], r["spec"], path, localization=r["localization"],
+                            features=r["features"], tracking=r["tracking"],
+                            scores="localiser  ATE m\nmcl        0.01", recording_id="run")
+    assert out == path
+    return path
+
+
+@pytest.fixture(scope="module")
+def run_chunks(run_rrd):
+    by_entity: dict[str, list] = {}
+    for chunk in RrdReader(run_rrd).stream():
+        by_entity.setdefault(chunk.entity_path, []).append(chunk)
+    return by_entity
+
+
+def test_run_rrd_holds_everything_on_one_timeline(run_chunks, run_reports):
+    rec = run_reports["recording"]
+    loc, feat, track = (run_reports[k] for k in ("localization", "features", "tracking"))
+    updates, scored, frames = len(loc.truth), len(feat.scans), track.n_frames
+    assert updates == rec.num_scans and frames > 0 and scored == -(-rec.num_scans // 4)
+    expected = {
+        "/map/robot": rec.times.size, "/map/people/centres": rec.times.size,
+        "/map/people/legs": rec.times.size, "/map/scan/points": rec.num_scans,
+        "/metrics/beam_kinds": rec.num_scans,
+        "/map/localization/truth/pose": updates,
+        "/map/localization/mcl/pose": updates, "/map/localization/mcl/covariance": updates,
+        "/map/localization/mcl/particles": updates,
+        "/map/localization/dead_reckoning/covariance": updates,
+        "/metrics/localization/mcl/position_error": updates,
+        "/map/features/lines/split_and_merge": scored, "/map/features/truth/walls": scored,
+        "/metrics/features/split_and_merge/tp_rate": scored,
+        "/map/tracking/tracks": frames, "/map/tracking/truth": frames,
+        "/metrics/tracking/tracks": frames, "/metrics/tracking/visible_people": frames,
+    }
+    for entity, rows in expected.items():
+        assert temporal_rows(run_chunks, entity) == rows, entity
+    for c in run_chunks["/map/localization/mcl/pose"]:
+        if not c.is_static:
+            assert c.timeline_names == [viz.TIMELINE]
+    assert "/map/localization/dead_reckoning/particles" not in run_chunks
+    assert {"/map/world/walls", "/episode", "/scores"} <= set(run_chunks)
+    ((text,),) = column(run_chunks, "/scores", "TextDocument:text", static=True)
+    assert "mcl        0.01" in text
+
+
+def timed_rows(chunks, entity: str, component: str) -> list:
+    """The temporal rows of one component in sim_time order (nanosecond keys)."""
+    import pyarrow as pa
+
+    out = []
+    for c in chunks[entity]:
+        if c.is_static:
+            continue
+        batch = c.to_record_batch()
+        if component in batch.schema.names:
+            out += list(zip(batch.column(viz.TIMELINE).cast(pa.int64()).to_pylist(),
+                            batch.column(component).to_pylist(), strict=True))
+    out.sort(key=lambda kv: kv[0])
+    return [v for _, v in out]
+
+
+def test_run_rrd_tracks_keep_their_id_colours(run_chunks, run_reports):
+    ids = timed_rows(run_chunks, "/map/tracking/tracks", "Points2D:labels")
+    colors = timed_rows(run_chunks, "/map/tracking/tracks", "Points2D:colors")
+    seen = {}
+    for frame_ids, frame_colors in zip(ids, colors, strict=True):
+        for i, c in zip(frame_ids or [], frame_colors or [], strict=True):
+            assert seen.setdefault(i, c) == c
+    assert seen  # the tracker confirmed tracks in this run
+    counts = timed_rows(run_chunks, "/metrics/tracking/tracks", "Scalars:scalars")
+    assert [row[0] for row in counts] == run_reports["tracking"].tracks.counts.tolist()
+
+
+def test_run_blueprint_has_a_view_per_report(run_rrd, spec):
+    reader = RrdReader(run_rrd)
+    assert len(reader.blueprints()) == 1
+    bp = viz.run_blueprint(spec, localization=True, features=True, tracking=True, scores=True)
+    side = bp.root_container.contents[1]
+    views = {getattr(v, "name", None): v for v in side.contents}
+    for name in ("beams", "metrics", "localisation errors", "features", "tracking"):
+        assert name in views
+    assert views["tracking"].contents == ["/metrics/tracking/**"]
+    assert "- /metrics/tracking/**" in views["metrics"].contents
+    assert [d.name for d in side.contents[-1].contents] == ["episode", "scores"]
+    plain = viz.run_blueprint(spec).root_container.contents[1]
+    assert [getattr(v, "name", None) for v in plain.contents][:-1] == ["beams", "metrics"]
+
+
+def test_run_rrd_without_reports_is_the_episode(tmp_path, recording, spec):
+    path = viz.write_run_rrd(recording, spec, tmp_path / "plain.rrd")
+    entities = {c.entity_path for c in RrdReader(path).stream()}
+    assert {"/map/robot", "/map/scan/points", "/episode"} <= entities
+    assert not any(e.startswith(("/map/localization", "/map/tracking", "/scores"))
+                   for e in entities)
+    with pytest.raises(TypeError, match="LocalizationReport"):
+        viz.write_run_rrd(recording, spec, tmp_path / "x.rrd", localization=object())
+    with pytest.raises(TypeError, match="scores must be a str"):
+        viz.write_run_rrd(recording, spec, tmp_path / "x.rrd", scores=3)
