@@ -1,39 +1,42 @@
-# Everything: every task on built-in and generated worlds, every noise level, with crowds.
-# Hours on a laptop; meant for a cluster (scanbench bench full --backend ray --address ...).
+# Everything once: every task on the built-in worlds and two generated ones, every noise
+# level, with and without a crowd, two seeds. About 40 CPU minutes (20 to 30 minutes on two
+# free cores); for more seeds, sensors or worlds copy this file and run it on a cluster
+# (scanbench bench my_full.yaml --backend ray --address ...).
 version: 1
 description: every task on built-in and generated worlds, all noise levels, with crowds
-duration: 30.0
+duration: 20.0
 worlds:
   - corridor
   - office
   - hall
   - loop
   - junction
-  - {generator: office, seeds: 3}
-  - {generator: maze, seeds: 3}
-sensors: [hokuyo_utm_30lx, sick_lms200, rplidar_a1]
+  - {generator: office, seeds: 1}
+  - {generator: maze, seeds: 1}
+sensors: [hokuyo_utm_30lx]
 noise: [none, low, default, high]
 crowd: [0, 8]
-seeds: 5
+seeds: 2
 tasks:
   matching:
     algorithms: [icp, plicp]
     metrics: [success_rate, trans_error_median, rot_error_median, iterations_mean, cpu_per_match]
     duration: 10.0
-    options: {pairs: 40, interval: 0.5, guess: odometry}
+    options: {pairs: 20, interval: 0.5, guess: odometry}
   localization:
     algorithms: [dead_reckoning, scan_odometry, ekf_cox, ekf_icl, mcl, mcl_beam]
     metrics: [ate_position_rmse, ate_heading_rmse, rpe_trans_drift, failure_rate, cpu_per_update]
-    noise: [low, default, high]
-    options: {scan_step: 2}
+    worlds: [corridor, office, loop, {generator: maze, seeds: 1}]
+    noise: [default, high]
+    options: {scan_step: 4}
   tracking:
     algorithms: [default]
     metrics: [mota, idf1, motp, switches_per_5min, person_ap, seconds_per_scan]
-    worlds: [hall, corridor, junction, office]
-    sensors: [sick_tim571, hokuyo_utm_30lx]
+    worlds: [hall, junction]
+    sensors: [sick_tim571]
     noise: [default, high]
     crowd: [5, 10, 20]
-    duration: 120.0
+    duration: 60.0
   features:
     algorithms: [split_and_merge, hough, ransac]
     metrics: [tp_rate, fp_rate, sigma_rho, sigma_alpha, length_recall, cpu_per_scan]
