@@ -15,11 +15,22 @@ grouping thresholds can find at all); the shorter, grazing or sparsely hit ones 
 "ignored" (a detection matched to one is neither a true nor a false positive). Scores are
 Nguyen et al.'s (2005), pooled over all scans (`processing.metrics.features`).
 
-Split-and-merge runs with the bridges over dropouts and isolated readings and with a 25 cm
-shortest line (`processing.features.lines`); the row "lecture" is the same without them
-(``max_skip=0``, ``min_length=0``), the plain grouping and merge of the lecture.
+Split-and-merge runs with the bridges over dropouts and isolated readings, the breakpoint
+re-assignment, the end-point test and a 25 cm shortest line (`processing.features.lines`),
+with one point fewer than a wall needs to count (the count is of noiseless beams; a mixed
+pixel at a surface's edge takes one). Comparison rows: ``min_points`` equal to the count;
+without the breakpoint re-assignment and the end-point test; and "lecture", also without
+the bridges and the length (``max_skip=0``, ``min_length=0``), the plain algorithm of the
+lecture.
 
-Speed: the median over repeats of extracting every scan, as scans per second.
+Precision: the standard deviations of the rho and alpha errors at 1 cm range noise pooled
+over all true walls, and per line quality (points on the line), each beside the "limit":
+the RMS of the lines' own predicted standard deviations, which a consistent estimator
+reaches; z is the spread of error over predicted standard deviation. The last table lists
+the issue's goals per beam count (360/720/1081) with the measured figures.
+
+Speed: the median over repeats of extracting every scan, as scans per second of wall-clock
+and of process CPU time; the machine's load average is printed beside the timings.
 scikit-image (a peer with a probabilistic Hough) is not installed in the environment, so
 Hough, RANSAC and split-and-merge are timed against straightforward numpy implementations of
 the same algorithms, written here (and said so in the table); clustering is timed against
@@ -34,6 +45,7 @@ from __future__ import annotations
 
 import argparse
 import math
+import os
 import statistics
 import sys
 import time
@@ -79,9 +91,15 @@ WELL_SEEN = 40  # beams of a well-seen wall (the precision of these is shown too
 SIGMA = 0.01  # range noise, metres
 
 MIN_LENGTH = 0.25  # shortest split-and-merge line, metres (chords of chairs are shorter)
-SPLIT_MERGE = LineParams(max_dist=MAX_GAP, max_sigma=0.015, min_points=MIN_BEAMS,
+# One point fewer than a wall needs to count: the count is of noiseless beams, and the
+# UTM-30LX's mixed pixel at a surface's edge takes one of them (at 1081 beams a third of the
+# walls missed with min_points = MIN_BEAMS had just one beam too few; the row "min_points 10"
+# shows that setting).
+SPLIT_MERGE = LineParams(max_dist=MAX_GAP, max_sigma=0.015, min_points=MIN_BEAMS - 1,
                          range_sigma=SIGMA, min_length=MIN_LENGTH)  # fmt: skip
-LECTURE = replace(SPLIT_MERGE, max_skip=0, min_length=0.0)
+AT_COUNT = replace(SPLIT_MERGE, min_points=MIN_BEAMS)
+NO_REFINE = replace(SPLIT_MERGE, reassign=False, end_sigmas=0.0)
+LECTURE = replace(SPLIT_MERGE, max_skip=0, min_length=0.0, reassign=False, end_sigmas=0.0)
 HOUGH = HoughParams(max_gap=MAX_GAP, min_points=MIN_BEAMS, min_votes=MIN_BEAMS, range_sigma=SIGMA)
 RANSAC = RansacParams(max_gap=MAX_GAP, min_points=MIN_BEAMS, min_inliers=6, max_failures=5,
                       range_sigma=SIGMA)  # fmt: skip
@@ -319,14 +337,32 @@ def _wrap(a):
     return (a + np.pi) % (2 * np.pi) - np.pi
 
 
-def _breakdown(found, cases, ignore: str):
-    """Pooled score, fragments among the false positives, and the spread of the errors.
+@dataclass
+class Matches:
+    """Per-match errors of an extractor over many scans (pooled)."""
 
-    A fragment is an unmatched detection within the match thresholds of a counted wall; the
-    spread is the standard deviation of each match's error over its line's predicted
-    standard deviation.
+    score: LineScore
+    frags: int
+    drho: np.ndarray  # metres
+    dalpha: np.ndarray  # radians
+    sd_rho: np.ndarray  # the line's own predicted standard deviations
+    sd_alpha: np.ndarray
+    points: np.ndarray  # points on the matched line
+
+    def z(self) -> tuple[float, float]:
+        """Standard deviation of error / predicted standard deviation (1 = noise limit)."""
+        if not self.drho.size:
+            return math.nan, math.nan
+        return float(np.std(self.drho / self.sd_rho)), float(np.std(self.dalpha / self.sd_alpha))
+
+
+def _breakdown(found, cases, ignore: str) -> Matches:
+    """Pooled score, fragments among the false positives, and every match's errors.
+
+    A fragment is an unmatched detection within the match thresholds of a counted wall.
     """
-    scores, frags, zr, za = [], 0, [], []
+    scores, frags = [], 0
+    cols = {k: [] for k in ("dr", "da", "sr", "sa", "n")}
     for f, c in zip(found, cases, strict=True):
         ign = getattr(c, ignore)
         s = score_lines(f, c.visible, ignore=ign)
@@ -346,78 +382,175 @@ def _breakdown(found, cases, ignore: str):
             frags += bool(np.any(near[~ign, j]))
         for i in np.flatnonzero((s.match >= 0) & ~ign):
             j = s.match[i]
-            cov = f.lines[j].covariance
-            zr.append(drho[i, j] / math.sqrt(cov[0, 0]))
-            za.append(dalpha[i, j] / math.sqrt(cov[1, 1]))
-    return LineScore.combine(scores), frags, np.std(zr), np.std(za)
+            ln = f.lines[j]
+            cols["dr"].append(drho[i, j])
+            cols["da"].append(dalpha[i, j])
+            cols["sr"].append(math.sqrt(ln.covariance[0, 0]))
+            cols["sa"].append(math.sqrt(ln.covariance[1, 1]))
+            cols["n"].append(getattr(ln, "n_points", 0))
+    a = {k: np.asarray(v, dtype=np.float64) for k, v in cols.items()}
+    return Matches(LineScore.combine(scores), frags, a["dr"], a["da"], a["sr"], a["sa"], a["n"])
 
 
-def quality(all_cases) -> None:
+def _std(x: np.ndarray) -> float:
+    return float(np.std(x, ddof=1)) if x.size >= 2 else math.nan
+
+
+def _mark(ok: bool) -> str:
+    return "yes" if ok else "NO"
+
+
+def quality(all_cases, goals: dict) -> None:
     rows = []
     for (beams, noise), cases in all_cases.items():
         fns = {"split-and-merge": extractors()["split-and-merge"],
-               "  lecture (no bridges, no length)": lambda s: extract_lines(s, LECTURE)}
+               f"  min_points {MIN_BEAMS} (= count)": lambda s: extract_lines(s, AT_COUNT),
+               "  no breakpoints, no end test": lambda s: extract_lines(s, NO_REFINE),
+               "  lecture (plain grouping, merge)": lambda s: extract_lines(s, LECTURE)}
         fns.update({k: v for k, v in extractors().items() if k != "split-and-merge"})
         if noise == "real":
             fns["speckle + split-and-merge"] = lambda s: extract_lines(F.speckle_filter(s),
                                                                        SPLIT_MERGE)  # fmt: skip
         for name, fn in fns.items():
             found = [fn(c.scan) for c in cases]
-            s, frags, zr, za = _breakdown(found, cases, "ignore")
-            w, _, _, _ = _breakdown(found, cases, "ignore_short")
+            m = _breakdown(found, cases, "ignore")
+            s = m.score
+            w = _breakdown(found, cases, "ignore_short").score
+            zr, za = m.z()
+            goals[(beams, noise, name.strip())] = s
+            tp, fp = s.true_positive_rate, s.false_positive_rate
+            if name == "split-and-merge":
+                goal = f"TP {_mark(tp >= 0.95)} FP {_mark(fp <= 0.06)}"
+            elif name in ("hough", "ransac"):
+                goal = f"FP {_mark(fp <= 0.10)}"
+            else:
+                goal = ""
             rows.append([f"{beams} {noise}", name, f"{s.n_true}", f"{s.n_detected}",
-                         f"{100 * s.true_positive_rate:.1f}",
-                         f"{100 * s.false_positive_rate:.1f}",
-                         f"{frags}", f"{1000 * s.sigma_rho:.1f}",
-                         f"{math.degrees(s.sigma_alpha):.3f}", f"{zr:.2f}", f"{za:.2f}",
-                         f"{100 * s.length_recall:.1f}", f"{w.n_true}",
-                         f"{100 * w.true_positive_rate:.1f}", f"{1000 * w.sigma_rho:.1f}",
-                         f"{math.degrees(w.sigma_alpha):.3f}"])  # fmt: skip
+                         f"{100 * tp:.1f}", f"{100 * fp:.1f}", f"{m.frags}",
+                         f"{1000 * s.sigma_rho:.1f}", f"{math.degrees(s.sigma_alpha):.3f}",
+                         f"{zr:.2f}", f"{za:.2f}", f"{100 * s.length_recall:.1f}",
+                         f"{w.n_true}", f"{100 * w.true_positive_rate:.1f}",
+                         f"{1000 * w.sigma_rho:.1f}", f"{math.degrees(w.sigma_alpha):.3f}",
+                         goal])  # fmt: skip
     table(
-        "Line extraction quality (Nguyen et al. 2005 scores, pooled over all scans)",
+        "Line extraction quality (Nguyen et al. 2005 scores, pooled over all scans), per beam "
+        "count",
         ["scans", "extractor", "true", "found", "TP %", "FP %", "frag", "s_rho mm",
          "s_alpha deg", "z_rho", "z_alpha", "len rec %", "| well-seen", "TP %", "s_rho mm",
-         "s_alpha deg"], rows,
+         "s_alpha deg", "goal met"], rows,
         f"  true: visible walls with >= {MIN_BEAMS} beams (gaps <= {MAX_GAP} m); well-seen: "
         f">= {WELL_SEEN} beams. TP = matches / true walls, FP = unmatched\n"
         "  detections / detections (one-to-one matches: a second fragment of a wall is a false "
         "positive; 'frag' counts those among the FP).\n"
         "  s_rho, s_alpha: standard deviation of the errors over the matches (Nguyen's "
-        "precision); over all true walls it is dominated by\n"
-        "  far walls with 10-20 beams. z: standard deviation of error / the line's predicted "
-        "standard deviation (1 = at the noise limit).\n"
-        f"  split-and-merge: {SPLIT_MERGE}; 'lecture': max_skip=0, min_length=0 (the grouping "
-        "and merge of the lecture without bridges).\n"
-        "  goals: split-and-merge TP >= 95 %, FP <= 6 %, s_rho <= 8 mm, s_alpha <= 0.2 deg "
-        "(720, 1 cm noise); Hough and RANSAC FP <= 10 % (Nguyen: 30 %).",
+        "precision), by line quality in the next table.\n"
+        "  z: standard deviation of error / the line's predicted standard deviation (1 = a "
+        "consistent estimate at the noise limit).\n"
+        f"  split-and-merge: {SPLIT_MERGE};\n"
+        f"  'min_points {MIN_BEAMS}': as many points as a wall needs to count; 'no breakpoints,"
+        " no end test': reassign=False, end_sigmas=0;\n"
+        "  'lecture': also max_skip=0, min_length=0 (the grouping and merge of the lecture "
+        "without bridges).\n"
+        "  goals: split-and-merge TP >= 95 %, FP <= 6 % (default noise = 'real'); Hough and "
+        "RANSAC FP <= 10 % (Nguyen: 30 %).",
     )  # fmt: skip
 
 
-def speed(all_cases, repeats: int) -> None:
+#: Bins of points on a line for the precision table: [lo, hi).
+POINT_BINS = ((MIN_BEAMS - 1, 20), (20, 40), (40, 80), (80, 10**9))
+
+
+def precision(all_cases, goals: dict) -> None:
+    """Sigma of the errors per line quality at 1 cm range noise, against the noise limit."""
+    rows = []
+    for (beams, noise), cases in all_cases.items():
+        if noise != "gauss":
+            continue
+        found = [extract_lines(c.scan, SPLIT_MERGE) for c in cases]
+        m = _breakdown(found, cases, "ignore")
+        well = _breakdown(found, cases, "ignore_short")
+        sel = [("all true walls", m, np.ones(m.drho.size, dtype=bool))]
+        for lo, hi in POINT_BINS:
+            label = f"{lo}-{hi - 1} points" if hi < 10**9 else f">= {lo} points"
+            sel.append((f"  {label}", m, (m.points >= lo) & (m.points < hi)))
+        sel.append((f"well-seen walls (>= {WELL_SEEN} beams)", well,
+                    np.ones(well.drho.size, dtype=bool)))  # fmt: skip
+        for label, mm, k in sel:
+            dr, da = mm.drho[k], mm.dalpha[k]
+            lim_r = float(np.sqrt(np.mean(mm.sd_rho[k] ** 2))) if k.any() else math.nan
+            lim_a = float(np.sqrt(np.mean(mm.sd_alpha[k] ** 2))) if k.any() else math.nan
+            zr = float(np.std(dr / mm.sd_rho[k])) if k.any() else math.nan
+            za = float(np.std(da / mm.sd_alpha[k])) if k.any() else math.nan
+            sr, sa = _std(dr), _std(da)
+            goals[(beams, "precision", label.strip())] = (sr, sa, lim_r, lim_a)
+            ok = sr <= 0.008 and sa <= math.radians(0.2)
+            rows.append([f"{beams}", label, f"{int(k.sum())}", f"{1000 * sr:.1f}",
+                         f"{math.degrees(sa):.3f}", f"{1000 * lim_r:.1f}",
+                         f"{math.degrees(lim_a):.3f}", f"{zr:.2f}", f"{za:.2f}",
+                         f"{1000 * float(np.mean(dr)) if dr.size else math.nan:.2f}",
+                         _mark(ok)])  # fmt: skip
+    table(
+        "Split-and-merge precision per line quality, 1 cm Gaussian range noise ('gauss'), "
+        "per beam count",
+        ["beams", "matched lines", "n", "s_rho mm", "s_alpha deg", "limit s_rho mm",
+         "limit s_alpha deg", "z_rho", "z_alpha", "mean drho mm", "<= 8 mm, 0.2 deg"], rows,
+        "  limit: RMS over the lines of each line's own predicted standard deviation (first-"
+        "order propagation of the 1 cm range noise,\n"
+        "  Arras & Siegwart 1997), the sigma a consistent estimator reaches on these lines; "
+        "z = 1 means the errors are at that limit.\n"
+        "  The pooled sigma is the spread of a mixture: short, far lines with 9-20 points "
+        "have a limit of centimetres, and the more beams\n"
+        "  a sensor has, the more of them reach the count of true walls. The last column says "
+        "where the goal holds.",
+    )  # fmt: skip
+
+
+def _load() -> str:
+    try:
+        one, five, _ = os.getloadavg()
+    except OSError:
+        return "load unknown"
+    return f"load average {one:.2f} (1 min), {five:.2f} (5 min) on {os.cpu_count()} cores"
+
+
+def speed(all_cases, repeats: int, goals: dict) -> None:
     rows = []
     baselines = {
         "split-and-merge": lambda s: numpy_split_merge(s, SPLIT_MERGE),
         "hough": lambda s: numpy_hough(s, HOUGH),
         "ransac": lambda s: numpy_ransac(s, RANSAC, np.random.default_rng(0)),
     }
+    before = _load()
     for (beams, noise), cases in all_cases.items():
         if noise != "real":
             continue
         scans = [c.scan for c in cases]
         for name, fn in extractors().items():
             ours = median_time(lambda fn=fn, ss=scans: [fn(s) for s in ss], repeats)
+            cpu = median_time(lambda fn=fn, ss=scans: [fn(s) for s in ss], repeats,
+                              time.process_time)  # fmt: skip
             base_fn = baselines[name]
             base = median_time(lambda f=base_fn, ss=scans: [f(s) for s in ss],
                                max(1, repeats // 3))  # fmt: skip
-            rows.append([f"{beams}", name, f"{len(scans) / base:,.0f}",
-                         f"{len(scans) / ours:,.0f}", f"{base / ours:.1f}x",
-                         f"{1e3 * ours / len(scans):.3f}"])  # fmt: skip
+            rate, cpu_rate = len(scans) / ours, len(scans) / max(cpu, 1e-12)
+            goals[(beams, "speed", name)] = (rate, cpu_rate)
+            need = 2000 if name == "split-and-merge" else 100
+            goal = (f">= {need:,}: cpu {_mark(cpu_rate >= need)}, wall {_mark(rate >= need)}"
+                    if name != "split-and-merge" or beams == 720 else "")  # fmt: skip
+            rows.append([f"{beams}", name, f"{len(scans) / base:,.0f}", f"{rate:,.0f}",
+                         f"{cpu_rate:,.0f}", f"{base / ours:.1f}x",
+                         f"{1e3 * ours / len(scans):.3f}", goal])  # fmt: skip
     table(
-        "Line extraction speed, office scans with realistic noise (scans/s, median of repeats)",
-        ["beams", "extractor", "numpy baseline", "scanbench", "ratio", "ms/scan"], rows,
+        "Line extraction speed, office scans with realistic noise (scans/s, median of "
+        f"{repeats} repeats)",
+        ["beams", "extractor", "numpy baseline", "scanbench", "cpu-time rate", "ratio",
+         "ms/scan", "goal"], rows,
         "  peer: scikit-image is not installed, so each row times a straightforward numpy\n"
-        "  implementation of the same algorithm written in this script (numpy_*).\n"
-        "  goals: Hough and RANSAC >= 100 scans/s; split-and-merge >= 2,000 scans/s at 720.",
+        "  implementation of the same algorithm written in this script (numpy_*). cpu-time "
+        "rate: scans per second of process CPU time\n"
+        "  (less sensitive to other load). goals: split-and-merge >= 2,000 scans/s at 720; "
+        "Hough and RANSAC >= 100 scans/s.\n"
+        f"  {before} before, {_load()} after this table.",
     )  # fmt: skip
 
 
@@ -504,7 +637,7 @@ def merging(all_cases, repeats: int) -> None:
     )  # fmt: skip
 
 
-def filter_timing(case: Case, repeats: int) -> None:
+def filter_timing(case: Case, repeats: int, goals: dict) -> None:
     scan = case.scan
     scans5 = [scan] * 5
     tm = F.TemporalMedian(5)
@@ -532,13 +665,15 @@ def filter_timing(case: Case, repeats: int) -> None:
         t = median_time(lambda fn=fn: [fn() for _ in range(INNER)], repeats) / INNER
         cpu = median_time(lambda fn=fn: [fn() for _ in range(INNER)], repeats,
                           time.process_time) / INNER  # fmt: skip
-        rows.append([name, f"{1e6 * t:.0f}", f"{1e6 * cpu:.0f}", "yes" if t <= 100e-6 else "no"])
+        goals[(len(scan), "filter", name)] = (t, cpu)
+        rows.append([name, f"{1e6 * t:.0f}", f"{1e6 * cpu:.0f}", "yes" if t <= 100e-6 else "NO"])
     table(
-        f"Filters at {len(scan)} beams (us per call, median of repeats, public API)",
+        f"Filters at {len(scan)} beams (us per call, median of {repeats} repeats of {INNER} "
+        "calls, public API)",
         ["filter", "us", "cpu us", "<= 100 us"],
         rows,
         "  us: wall clock; cpu us: process CPU time (less sensitive to other load on the "
-        "machine).",
+        f"machine). {_load()}.",
     )
 
 
@@ -580,6 +715,77 @@ def filter_scores(cases) -> None:
     )  # fmt: skip
 
 
+def summary(goals: dict) -> None:
+    """The issue's goals per beam count, with the figures measured above."""
+    beams = (360, 720, 1081)
+
+    def line(b, noise, name="split-and-merge"):
+        return goals.get((b, noise, name))
+
+    def cell(fn, b):
+        try:
+            return fn(b)
+        except (KeyError, TypeError):
+            return "-"
+
+    rows = []
+
+    def add(goal, fn, met):
+        cells = [cell(fn, b) for b in beams]
+        rows.append([goal, *cells, met])
+
+    def pct(v):
+        return f"{100 * v:.1f}"
+
+    tp = {b: line(b, "real").true_positive_rate for b in beams}
+    fp = {b: line(b, "real").false_positive_rate for b in beams}
+    add("split-and-merge TP >= 95 % (default noise)", lambda b: pct(tp[b]),
+        ", ".join(f"{b} {_mark(tp[b] >= 0.95)}" for b in beams))
+    add("split-and-merge FP <= 6 % (default noise)", lambda b: pct(fp[b]),
+        ", ".join(f"{b} {_mark(fp[b] <= 0.06)}" for b in beams))
+    pr = {b: goals[(b, "precision", "all true walls")] for b in beams}
+    add("s_rho <= 8 mm, all true walls (1 cm noise)",
+        lambda b: f"{1000 * pr[b][0]:.1f} (limit {1000 * pr[b][2]:.1f})",
+        ", ".join(f"{b} {_mark(pr[b][0] <= 0.008)}" for b in beams))
+    add("s_alpha <= 0.2 deg, all true walls (1 cm noise)",
+        lambda b: f"{math.degrees(pr[b][1]):.3f} (limit {math.degrees(pr[b][3]):.3f})",
+        ", ".join(f"{b} {_mark(pr[b][1] <= math.radians(0.2))}" for b in beams))
+    key = f"{POINT_BINS[2][0]}-{POINT_BINS[2][1] - 1} points"
+    for label in (key, f">= {POINT_BINS[3][0]} points", f"well-seen walls (>= {WELL_SEEN} beams)"):
+        q = {b: goals[(b, "precision", label)] for b in beams}
+        add(f"  s_rho / s_alpha, {label}",
+            lambda b, q=q: f"{1000 * q[b][0]:.1f} / {math.degrees(q[b][1]):.3f}",
+            ", ".join(f"{b} {_mark(q[b][0] <= 0.008 and q[b][1] <= math.radians(0.2))}"
+                      for b in beams))  # fmt: skip
+    sm = {b: goals[(b, "speed", "split-and-merge")] for b in beams}
+    add("split-and-merge >= 2,000 scans/s at 720 (wall / cpu)",
+        lambda b: f"{sm[b][0]:,.0f} / {sm[b][1]:,.0f}",
+        f"720 cpu {_mark(sm[720][1] >= 2000)}, wall {_mark(sm[720][0] >= 2000)}")
+    for name in ("hough", "ransac"):
+        sp = {b: goals[(b, "speed", name)] for b in beams}
+        f_ = {b: line(b, "real", name).false_positive_rate for b in beams}
+        add(f"{name} >= 100 scans/s (wall / cpu)", lambda b, sp=sp: f"{sp[b][0]:,.0f} / "
+            f"{sp[b][1]:,.0f}", ", ".join(f"{b} {_mark(sp[b][1] >= 100)}" for b in beams)
+            + " (cpu)")  # fmt: skip
+        add(f"{name} FP <= 10 % (default noise)", lambda b, f_=f_: pct(f_[b]),
+            ", ".join(f"{b} {_mark(f_[b] <= 0.10)}" for b in beams))
+    ft = [v for k, v in goals.items() if k[1] == "filter"]
+    if ft:
+        worst, worst_cpu = max(t for t, _ in ft), max(c for _, c in ft)
+        rows.append(["every filter <= 100 us at 1081 (slowest, wall / cpu)", "-", "-",
+                     f"{1e6 * worst:.0f} / {1e6 * worst_cpu:.0f} us",
+                     f"1081 cpu {_mark(worst_cpu <= 100e-6)}, "
+                     f"wall {_mark(worst <= 100e-6)}"])  # fmt: skip
+    table(
+        "Goals of the issue per beam count (figures from the tables above)",
+        ["goal", "360", "720", "1081", "met"], rows,
+        "  limit: the sigma a consistent estimator reaches on the same lines (see the precision "
+        "table). Speed goals are judged by CPU time\n"
+        "  (the machine is shared; wall clock beside it). "
+        f"{_load()}.",
+    )  # fmt: skip
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer scans and repeats")
@@ -592,14 +798,17 @@ def main(argv=None) -> int:
         for k, (noise_name, noise) in enumerate(noises(spec).items()):
             all_cases[(beams, noise_name)] = make_cases(spec, noise, poses, seed=beams + k)
     print(f"features benchmark: office world, {n_poses} sensor poses per configuration, "
-          f"scans made in {time.perf_counter() - t0:.1f} s")  # fmt: skip
+          f"scans made in {time.perf_counter() - t0:.1f} s; {_load()}")  # fmt: skip
     print(f"  split-and-merge {SPLIT_MERGE}\n  hough {HOUGH}\n  ransac {RANSAC}")
-    quality(all_cases)
-    speed(all_cases, repeats)
+    goals: dict = {}
+    quality(all_cases, goals)
+    precision(all_cases, goals)
+    speed(all_cases, repeats, goals)
     corners(all_cases)
     merging(all_cases, repeats)
-    filter_timing(all_cases[(1081, "real")][0], repeats)
+    filter_timing(all_cases[(1081, "real")][0], repeats, goals)
     filter_scores(all_cases[(1081, "real")])
+    summary(goals)
     return 0
 
 

@@ -96,11 +96,13 @@ EXTRACTORS = ("split_and_merge", "hough", "ransac")
 #: split-and-merge parameters).
 FILTERS = ("median", "shadow", "speckle", "speckle_radius", "line")
 
-_LINES = LineParams(min_points=10, min_length=0.25)
+_LINES = LineParams(min_points=9, min_length=0.25)
 
-#: Parameters used when ``params`` does not say: split-and-merge with at least 10 points and
-#: 25 cm per line (shorter chords are the round sides of chairs and bins), Hough and RANSAC
-#: with at least 10 points, corners on those split-and-merge lines.
+#: Parameters used when ``params`` does not say: split-and-merge with at least 9 points (one
+#: fewer than the default ``min_beams`` a wall needs to count: that count is of noiseless
+#: beams, and a mixed pixel at a surface's edge takes one) and 25 cm per line (shorter
+#: chords are the round sides of chairs and bins), Hough and RANSAC with at least 10 points,
+#: corners on those split-and-merge lines.
 DEFAULT_PARAMS: Mapping[str, object] = MappingProxyType({
     "split_and_merge": _LINES,
     "hough": HoughParams(min_points=10, min_votes=10),

@@ -405,6 +405,190 @@ def _moments_ok(mo, min_points, max_sigma):
 
 
 @njit(cache=True)
+def _without(mo, x, y):
+    """Moments of a point set without one of its points ``(x, y)``.
+
+    The parallel-axis rule backwards; the set must hold at least two points.
+    """
+    n = mo[0]
+    n1 = n - 1.0
+    dx, dy = x - mo[1], y - mo[2]
+    f = n / n1
+    out = np.empty(6)
+    out[0] = n1
+    out[1] = mo[1] - dx / n1
+    out[2] = mo[2] - dy / n1
+    out[3] = max(mo[3] - f * dx * dx, 0.0)
+    out[4] = mo[4] - f * dx * dy
+    out[5] = max(mo[5] - f * dy * dy, 0.0)
+    return out
+
+
+@njit(cache=True)
+def _with(mo, x, y):
+    """Moments of a point set with the point ``(x, y)`` added."""
+    one = np.zeros(6)
+    one[0], one[1], one[2] = 1.0, x, y
+    return _combine(mo, one)
+
+
+# Floor of |cos| of the angle between a beam and a line's normal in the breakpoint test (a
+# line nearly along the beams would otherwise give its points no noise at all).
+_MIN_COS = 0.05
+
+
+@njit(cache=True)
+def _scaled_residual(mo, x, y):
+    """Squared orthogonal distance of ``(x, y)`` from the regression line of the moments, scaled.
+
+    In units of the orthogonal noise a range error gives there: divided by ``|cos|`` of the
+    angle between the point's beam and the line's normal (at least `_MIN_COS`).
+    """
+    a = 0.5 * math.atan2(-2.0 * mo[4], mo[5] - mo[3])
+    ca, sa = math.cos(a), math.sin(a)
+    d = (x - mo[1]) * ca + (y - mo[2]) * sa
+    r = math.hypot(x, y)
+    c = abs(x * ca + y * sa) / r if r > 0.0 else 1.0
+    c = max(c, _MIN_COS)
+    return (d / c) ** 2
+
+
+@njit(cache=True)
+def _refine_breakpoints(xs, ys, gid, ps, pe, head, tail, first, last, mom, nl, min_points,
+                        max_sigma):  # fmt: skip
+    """Move the junction of every two touching lines to where the points fit best.
+
+    Lines ``w`` and ``w + 1`` touch when the first position of ``w + 1`` follows the last
+    one of ``w`` in the same group. The ``h`` points on each side of the junction (``h`` =
+    ``min_points``, at most half of either line and fewer than its end piece) form a window;
+    both lines are fitted without them, and the junction moves to the place in the window
+    where the squared orthogonal distances of the window points to the line they are given
+    to, each over the orthogonal noise of a range error (`_scaled_residual`), sum to the
+    least (the likelihood of the window for independent range errors of one standard
+    deviation). The current junction wins ties, and a move is kept only when both lines stay
+    lines (``min_points``, ``sigma < max_sigma``). Updates the piece ranges, the line ends
+    and the moments in place; returns the number of points moved.
+    """
+    moved = 0
+    for w in range(nl - 1):
+        v = w + 1
+        j0 = last[w]
+        if gid[j0] != gid[first[v]] or first[v] != j0 + 1:
+            continue
+        na, nb = int(mom[w, 0]), int(mom[v, 0])
+        h = min(min_points, na // 2, nb // 2, pe[tail[w]] - ps[tail[w]],
+                pe[head[v]] - ps[head[v]])  # fmt: skip
+        if h < 1:
+            continue
+        core_a = mom[w].copy()
+        core_b = mom[v].copy()
+        for q in range(h):
+            core_a = _without(core_a, xs[j0 - q], ys[j0 - q])
+            core_b = _without(core_b, xs[j0 + 1 + q], ys[j0 + 1 + q])
+        # cost(j): window points up to j go to w, the others to v; j in j0 - h .. j0 + h.
+        cost = 0.0
+        for q in range(j0 - h + 1, j0 + h + 1):
+            if q <= j0:
+                cost += _scaled_residual(core_a, xs[q], ys[q])
+            else:
+                cost += _scaled_residual(core_b, xs[q], ys[q])
+        best, best_j = cost, j0
+        c = cost
+        for j in range(j0 + 1, j0 + h + 1):  # point j moves from v to w
+            c += _scaled_residual(core_a, xs[j], ys[j]) - _scaled_residual(core_b, xs[j], ys[j])
+            if c < best:
+                best, best_j = c, j
+        c = cost
+        for j in range(j0 - 1, j0 - h - 1, -1):  # point j + 1 moves from w to v
+            q = j + 1
+            c += _scaled_residual(core_b, xs[q], ys[q]) - _scaled_residual(core_a, xs[q], ys[q])
+            if c < best:
+                best, best_j = c, j
+        k = j0 - best_j  # points moved from w to v (negative: from v to w)
+        if k == 0:
+            continue
+        a = mom[w].copy()
+        b = mom[v].copy()
+        if k > 0:
+            for q in range(best_j + 1, j0 + 1):
+                a = _without(a, xs[q], ys[q])
+                b = _with(b, xs[q], ys[q])
+        else:
+            for q in range(j0 + 1, best_j + 1):
+                b = _without(b, xs[q], ys[q])
+                a = _with(a, xs[q], ys[q])
+        if not (_moments_ok(a, min_points, max_sigma) and _moments_ok(b, min_points,
+                                                                      max_sigma)):  # fmt: skip
+            continue
+        mom[w] = a
+        mom[v] = b
+        pe[tail[w]] -= k
+        ps[head[v]] -= k
+        last[w] -= k
+        first[v] -= k
+        moved += abs(k)
+    return moved
+
+
+@njit(cache=True)
+def _chain_scale(xs, ys, ps, pe, nxt, head, mo, skip):
+    """Mean scaled squared residual (`_scaled_residual`) of a line's points but ``skip``."""
+    total = 0.0
+    count = 0
+    q = head
+    while q >= 0:
+        for p in range(ps[q], pe[q] + 1):
+            if p != skip:
+                total += _scaled_residual(mo, xs[p], ys[p])
+                count += 1
+        q = nxt[q]
+    return total / count if count > 0 else 0.0
+
+
+@njit(cache=True)
+def _trim_ends(xs, ys, ps, pe, nxt, head, tail, first, last, mom, nl, min_points, max_sigma,
+               end_sigmas, noise_floor):  # fmt: skip
+    """Unassign end points that are outliers of their line; returns how many.
+
+    The last point of a line, then its first point, is tested against the regression line
+    of the other points: it is dropped when its scaled squared residual
+    (`_scaled_residual`) exceeds ``end_sigmas**2`` times the mean of those of the other
+    points, or of ``noise_floor**2`` (m^2) if that is larger (an ``end_sigmas``-sigma test in
+    the noise of a range error across the line, never finer than the stated range noise),
+    while the line keeps ``min_points`` points, its end piece a point, and stays a line.
+    Each end is tested again after a drop.
+    """
+    k2 = end_sigmas * end_sigmas
+    floor2 = noise_floor * noise_floor
+    dropped = 0
+    for w in range(nl):
+        for side in range(2):
+            while mom[w, 0] - 1.0 >= min_points:
+                if side == 0:
+                    if pe[tail[w]] <= ps[tail[w]]:
+                        break
+                    p = last[w]
+                else:
+                    if pe[head[w]] <= ps[head[w]]:
+                        break
+                    p = first[w]
+                rest = _without(mom[w], xs[p], ys[p])
+                e2 = _scaled_residual(rest, xs[p], ys[p])
+                s2 = max(_chain_scale(xs, ys, ps, pe, nxt, head[w], rest, p), floor2)
+                if not (e2 > k2 * s2 and _moments_ok(rest, min_points, max_sigma)):
+                    break
+                mom[w] = rest
+                if side == 0:
+                    pe[tail[w]] -= 1
+                    last[w] -= 1
+                else:
+                    ps[head[w]] += 1
+                    first[w] += 1
+                dropped += 1
+    return dropped
+
+
+@njit(cache=True)
 def _adjacent(xs, ys, bs, n_beams, gid, ring, a, b, max_dist, max_skip):
     """Whether the line ending at position a and the one starting at position b are neighbours.
 
@@ -428,8 +612,56 @@ def _adjacent(xs, ys, bs, n_beams, gid, ring, a, b, max_dist, max_skip):
 
 
 @njit(cache=True)
+def _merge_lines(xs, ys, bs, n_beams, gid, ring, full_circle, nxt, head, tail, first, last, mom,
+                 nl, max_dist, max_skip, min_points, max_sigma):  # fmt: skip
+    """Merge neighbouring lines while their union is a line, until nothing changes.
+
+    Each line is a chain of pieces (``head``, ``nxt``, ``tail``); the arrays of the first
+    ``nl`` lines are updated in place. Returns the number of lines left.
+    """
+    changed = nl > 1
+    while changed:
+        changed = False
+        w = 0
+        for r in range(1, nl):
+            if _adjacent(xs, ys, bs, n_beams, gid, ring, last[w], first[r], max_dist,
+                         max_skip):  # fmt: skip
+                both = _combine(mom[w], mom[r])
+                if _moments_ok(both, min_points, max_sigma):
+                    mom[w] = both
+                    nxt[tail[w]] = head[r]
+                    tail[w] = tail[r]
+                    last[w] = last[r]
+                    changed = True
+                    continue
+            w += 1
+            mom[w] = mom[r]
+            head[w], tail[w], first[w], last[w] = head[r], tail[r], first[r], last[r]
+        nl = w + 1
+        if full_circle and nl >= 2:
+            w = nl - 1
+            if _adjacent(xs, ys, bs, n_beams, gid, ring, last[w], first[0], max_dist,
+                         max_skip):  # fmt: skip
+                both = _combine(mom[w], mom[0])
+                if _moments_ok(both, min_points, max_sigma):
+                    # Across the seam: the last line absorbs the first.
+                    mom[w] = both
+                    nxt[tail[w]] = head[0]
+                    tail[w] = tail[0]
+                    last[w] = last[0]
+                    for r in range(nl - 1):
+                        mom[r] = mom[r + 1]
+                        head[r], tail[r] = head[r + 1], tail[r + 1]
+                        first[r], last[r] = first[r + 1], last[r + 1]
+                    nl -= 1
+                    changed = nl > 1
+
+    return nl
+
+
+@njit(cache=True)
 def split_and_merge(x, y, beam, n_beams, full_circle, max_dist, max_sigma, min_points, merge,
-                    max_skip, min_length):  # fmt: skip
+                    max_skip, min_length, refine, end_sigmas, noise_floor):  # fmt: skip
     """Group, split and merge points given in beam order.
 
     Parameters
@@ -452,6 +684,14 @@ def split_and_merge(x, y, beam, n_beams, full_circle, max_dist, max_sigma, min_p
         Most beams (invalid readings or isolated points) a group or a merge bridges.
     min_length : float
         Shortest line kept after the merge, metres (0 keeps all).
+    refine : bool
+        Whether the points where two lines touch are moved to the line they fit best
+        (`_refine_breakpoints`), after the merge and before the length test.
+    end_sigmas : float
+        End points farther than this many sigmas from their line are unassigned
+        (`_trim_ends`), after the breakpoints; 0 keeps them.
+    noise_floor : float
+        Smallest noise scale of that test, metres (the stated range noise).
 
     Returns
     -------
@@ -544,42 +784,21 @@ def split_and_merge(x, y, beam, n_beams, full_circle, max_dist, max_sigma, min_p
     first = ps[:npc].copy()
     last = pe[:npc].copy()
     nl = npc
-    changed = merge and nl > 1
-    while changed:
-        changed = False
-        w = 0
-        for r in range(1, nl):
-            if _adjacent(xs, ys, bs, n_beams, gid, ring, last[w], first[r], max_dist,
-                         max_skip):  # fmt: skip
-                both = _combine(mom[w], mom[r])
-                if _moments_ok(both, min_points, max_sigma):
-                    mom[w] = both
-                    nxt[tail[w]] = head[r]
-                    tail[w] = tail[r]
-                    last[w] = last[r]
-                    changed = True
-                    continue
-            w += 1
-            mom[w] = mom[r]
-            head[w], tail[w], first[w], last[w] = head[r], tail[r], first[r], last[r]
-        nl = w + 1
-        if full_circle and nl >= 2:
-            w = nl - 1
-            if _adjacent(xs, ys, bs, n_beams, gid, ring, last[w], first[0], max_dist,
-                         max_skip):  # fmt: skip
-                both = _combine(mom[w], mom[0])
-                if _moments_ok(both, min_points, max_sigma):
-                    # Across the seam: the last line absorbs the first.
-                    mom[w] = both
-                    nxt[tail[w]] = head[0]
-                    tail[w] = tail[0]
-                    last[w] = last[0]
-                    for r in range(nl - 1):
-                        mom[r] = mom[r + 1]
-                        head[r], tail[r] = head[r + 1], tail[r + 1]
-                        first[r], last[r] = first[r + 1], last[r + 1]
-                    nl -= 1
-                    changed = nl > 1
+    if merge:
+        nl = _merge_lines(xs, ys, bs, n_beams, gid, ring, full_circle, nxt, head, tail, first,
+                          last, mom, nl, max_dist, max_skip, min_points, max_sigma)  # fmt: skip
+
+    # Breakpoints: the points where two lines touch go to the line they fit best.
+    if refine and nl > 1:
+        _refine_breakpoints(xs, ys, gid, ps, pe, head, tail, first, last, mom, nl, min_points,
+                            max_sigma)  # fmt: skip
+
+    # End points that are outliers of their line (mixed pixels, the first point behind a jump
+    # edge) are unassigned. The lines are not merged again (a round object's chords, cut at
+    # their ends, would be).
+    if end_sigmas > 0.0:
+        _trim_ends(xs, ys, ps, pe, nxt, head, tail, first, last, mom, nl, min_points, max_sigma,
+                   end_sigmas, noise_floor)  # fmt: skip
 
     # Drop the lines shorter than min_length (the distance between the projections of their
     # first and last point onto the line).

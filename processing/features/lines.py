@@ -34,10 +34,9 @@ for laser scans by Arras & Siegwart 1997 and compared by Nguyen et al. 2005):
    ``max_sigma``. Otherwise it is split at the point farthest from the chord between its first
    and last point, and both parts are processed recursively. **The split point goes to the
    first (left, earlier-in-the-sweep) part**: splitting ``s..e`` at ``k`` gives ``s..k`` and
-   ``k+1..e``, so no point is lost or duplicated. Points are never re-assigned afterwards,
-   so when the split point at a corner lies on the later wall, the earlier line holds one
-   point of its neighbour (a bias of millimetres on a noiseless room). Pieces with fewer than
-   ``min_points`` points are unassigned.
+   ``k+1..e``, so no point is lost or duplicated. When the split point at a corner lies on
+   the later wall, the earlier line holds a point of its neighbour; step 4 moves it back.
+   Pieces with fewer than ``min_points`` points are unassigned.
 3. **Merge.** Neighbouring accepted pieces are merged, in left-to-right passes repeated until
    nothing changes, while the regression line of their union still has ``sigma <
    max_sigma``. Neighbours are consecutive pieces of one group, and also pieces with a small
@@ -48,7 +47,36 @@ for laser scans by Arras & Siegwart 1997 and compared by Nguyen et al. 2005):
    the wall's points with it) is joined again; the points in the gap stay unassigned, and
    the line's beam indices then have a hole. In a full circle the last piece and the first
    one are neighbours across the seam.
-4. **Length.** Optionally (``min_length > 0``), lines shorter than ``min_length`` are
+4. **Breakpoints.** With ``reassign`` (the default), where two lines touch (the first point
+   of one follows the last point of the other in the same group) the junction moves to
+   where the points fit best: the ``h`` points on each side of it (``h = min_points``, at
+   most half of either line) form a window, both lines are fitted without the window, and
+   the window is cut where the sum of the squared distances of its points to the line each
+   is given to is least, each distance divided by ``|cos|`` of the angle between the point's
+   beam and that line's normal (the noise a range error gives across the line: the
+   likelihood of the window under independent range errors). The current junction wins
+   ties; a move is kept only when both stay lines (``min_points``, ``sigma < max_sigma``).
+   A split point is only *near* the corner; which wall it lies on is decided by the two
+   fits, not by the side the recursion put it on. The weighting matters where a grazing
+   line meets a wall seen head on: the head-on wall's first points lie within the noise of
+   the grazing line's extension by plain distance, but not along their beams. Without this
+   step about one matched line in ten of a noisy office holds points of the neighbouring
+   wall, which biases short lines by centimetres (benchmarks/features.py). The junction of
+   a closed contour's last and first line is left as it is.
+5. **End points.** With ``end_sigmas > 0`` (default 3), the last and then the first point of
+   every line is tested against the regression line of its other points, the three-sigma
+   rule in the noise of a range error: each distance is divided by ``|cos|`` of the angle
+   between the point's beam and the line's normal (a range error moves a point along its
+   beam, so across a grazing line it moves it little), and the end point is unassigned
+   when its scaled distance exceeds ``end_sigmas`` times the RMS scaled distance of the
+   others, or times ``range_sigma`` if that is larger. A point is dropped only while the
+   line keeps ``min_points`` points, and each end is tested again after a drop. This
+   removes what the grouping attaches to the end of a surface that is no part of it: a
+   mixed pixel between a near and a far surface, or the first point of the surface behind
+   a jump edge closer than ``max_dist``, the points that bias a short line most. Lines
+   left touching by a drop are not merged again (the chords of a round object, cut at
+   their ends, would merge into longer ones).
+6. **Length.** Optionally (``min_length > 0``), lines shorter than ``min_length`` are
    dropped and their points unassigned: short chords of round objects (chair legs, bins,
    pillars) pass the ``max_sigma`` test as well as a short wall does, and only their length
    tells them apart.
@@ -102,8 +130,9 @@ class LineParams:
     min_points : int
         Fewest points on a line (``minpointsonline``), >= 2.
     range_sigma : float
-        Standard deviation of one range reading, metres, > 0; only used for the covariance of
-        the line parameters (`extract_lines` also takes per-beam values).
+        Standard deviation of one range reading, metres, > 0: for the covariance of the line
+        parameters (`extract_lines` also takes per-beam values), and the smallest noise scale
+        of the end-point test (``end_sigmas``), so that a noiseless scan keeps its ends.
     merge : bool
         Whether adjacent collinear pieces are merged after the split.
     max_skip : int
@@ -112,6 +141,15 @@ class LineParams:
     min_length : float
         Shortest line kept, metres, >= 0: after the merge, lines whose endpoints are closer
         than this are dropped and their points unassigned (0 keeps every line).
+    reassign : bool
+        Whether the points where two lines touch go to the line they fit best after the
+        merge (step 4 of the module docstring); False gives the lecture's split, where a
+        split point always stays with the earlier line.
+    end_sigmas : float
+        End-point test (step 5 of the module docstring), >= 0: an end point of a line
+        farther from the line of the other points than this many times their RMS distance
+        (distances over the noise of a range error across the line) is unassigned; 0 keeps
+        every end point.
 
     Examples
     --------
@@ -130,6 +168,8 @@ class LineParams:
     merge: bool = True
     max_skip: int = 2
     min_length: float = 0.0
+    reassign: bool = True
+    end_sigmas: float = 3.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "max_dist", check_positive(self.max_dist, "max_dist"))
@@ -139,6 +179,13 @@ class LineParams:
         if not isinstance(self.merge, bool | np.bool_):
             raise TypeError(f"merge must be a bool, got {self.merge!r}")
         object.__setattr__(self, "merge", bool(self.merge))
+        if not isinstance(self.reassign, bool | np.bool_):
+            raise TypeError(f"reassign must be a bool, got {self.reassign!r}")
+        object.__setattr__(self, "reassign", bool(self.reassign))
+        es = check_range(self.end_sigmas, "end_sigmas", -math.inf, math.inf, closed_high=False)
+        if es < 0:
+            raise ValueError(f"end_sigmas must be >= 0, got {es}")
+        object.__setattr__(self, "end_sigmas", es)
         object.__setattr__(self, "max_skip", check_int(self.max_skip, "max_skip", 0))
         ml = check_range(self.min_length, "min_length", -math.inf, math.inf, closed_high=False)
         if ml < 0:
@@ -259,6 +306,9 @@ def _run(scan: Scan, params: LineParams):
         params.merge,
         params.max_skip,
         params.min_length,
+        params.reassign,
+        params.end_sigmas,
+        params.range_sigma,
     )
     return beams, x, y, t, parts
 

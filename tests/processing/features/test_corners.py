@@ -107,7 +107,9 @@ def test_refine_moves_the_split_point_to_the_exact_corner():
     truth = _local(walls[:, :2], pose)
     scan = scan_of(walls, pose, full_circle(720))
     refined = extract_corners(scan)
-    plain = extract_corners(scan, CornerParams(refine=0))
+    # refine=0 takes a corner only where two lines touch: the end-point test, which may leave
+    # a point between them, is off for it.
+    plain = extract_corners(scan, CornerParams(refine=0, line=LineParams(end_sigmas=0.0)))
     assert len(refined) == len(plain) == 4
     for c in refined.corners:  # noiseless: the arms hold no point of the other wall
         assert np.min(np.linalg.norm(truth - c.position, axis=1)) < 1e-6

@@ -80,16 +80,27 @@ def test_noiseless_walls_without_shared_corners_are_exact():
 
 
 def test_noiseless_room_corner_points_cost_at_most_millimetres():
-    # At a corner the split point goes to the earlier line even when it lies on the later
-    # wall, so a line may hold one point of its neighbour: a bias of a few millimetres.
+    # Without the breakpoint re-assignment the split point goes to the earlier line even when
+    # it lies on the later wall, so a line may hold one point of its neighbour: a bias of a
+    # few millimetres. With it (the default) every point ends on its own wall: exact lines.
     walls = rectangle(-1.0, -1.5, 3.0, 2.0)
     scan = scan_of(walls, Pose2D(), np.linspace(-1.2, 1.4, 200))
-    res = extract_lines(scan)
     truth = [t for t in wall_lines(walls, Pose2D()) if t.rho in (3.0, 2.0, 1.5)]
-    assert len(res.lines) == 3
-    for t, ln in zip(truth, _match(res.lines, truth), strict=True):
-        assert abs(ln.rho - t.rho) < 5e-3
-        assert angle_diff(ln.alpha, t.alpha) < 5e-3
+    worst = {}
+    default = extract_lines(scan)
+    assert len(default.lines) == 3
+    for t, ln in zip(truth, _match(default.lines, truth), strict=True):
+        assert abs(ln.rho - t.rho) < 1e-9 and angle_diff(ln.alpha, t.alpha) < 1e-9
+    for reassign in (False, True):
+        res = extract_lines(scan, LineParams(reassign=reassign, end_sigmas=0.0))
+        assert len(res.lines) == 3
+        worst[reassign] = 0.0
+        for t, ln in zip(truth, _match(res.lines, truth), strict=True):
+            assert abs(ln.rho - t.rho) < 5e-3
+            assert angle_diff(ln.alpha, t.alpha) < 5e-3
+            worst[reassign] = max(worst[reassign], abs(ln.rho - t.rho))
+    assert worst[False] > 1e-4
+    assert worst[True] < 1e-9
 
 
 def test_endpoints_are_projections_of_first_and_last_point():
@@ -119,6 +130,86 @@ def test_split_point_goes_to_the_earlier_line():
     assert len(res.lines) == 2
     assert res.lines[0].indices.tolist() == list(range(11))
     assert res.lines[1].indices.tolist() == list(range(11, 21))
+
+
+def test_reassign_moves_a_split_point_of_the_later_wall_to_it():
+    # Wall x = 2 (beams 0..10), then wall y = 1 (beams 11..21), corner (2, 1) between beams:
+    # the split point (beam 11) lies on the later wall. The lecture's split leaves it on the
+    # earlier line; the re-assignment gives it to the line it fits.
+    y = np.linspace(-1.0, 0.95, 11)
+    x = np.linspace(1.97, 0.5, 11)
+    pts = np.vstack([np.stack([np.full(11, 2.0), y], 1), np.stack([x, np.ones(11)], 1)])
+    scan = Scan(ranges=np.hypot(*pts.T), angles=np.arctan2(pts[:, 1], pts[:, 0]))
+    plain = extract_lines(
+        scan, LineParams(max_sigma=0.01, min_points=3, reassign=False, end_sigmas=0.0)
+    )
+    assert plain.lines[0].indices.tolist() == list(range(12))
+    assert plain.lines[0].rho != pytest.approx(2.0, abs=1e-3)
+    res = extract_lines(scan, LineParams(max_sigma=0.01, min_points=3))
+    assert [ln.indices.tolist() for ln in res.lines] == [list(range(11)), list(range(11, 22))]
+    assert res.lines[0].rho == pytest.approx(2.0, abs=1e-12)
+    assert abs(res.lines[0].alpha) < 1e-12
+    assert res.lines[1].rho == pytest.approx(1.0, abs=1e-12)
+
+
+def test_reassign_keeps_the_points_of_a_normal_wall_off_a_grazing_line():
+    # A grazing wall y = -0.5 (incidence up to 80 degrees, points 7 cm apart at the corner)
+    # meets a wall x = 3 seen head on (points 1.3 cm apart) at (3, -0.5). Under 1 cm range
+    # noise the first points of the head-on wall lie within the noise of the grazing line's
+    # extension: by distances alone they are ambiguous, but along the beam (the direction
+    # of the noise) they are not. The re-assignment weighs each distance by the noise a
+    # range error gives across the line, so they go back to their wall.
+    walls = np.array([[0.2, -0.5, 3.0, -0.5], [3.0, -0.5, 3.0, 1.1]])
+    angles = np.radians(np.arange(-60.0, 20.0, 0.25))
+    corner = math.atan2(-0.5, 3.0)
+    foreign = {}
+    for reassign in (False, True):
+        params = LineParams(
+            max_sigma=0.015, min_points=10, range_sigma=0.01, reassign=reassign, end_sigmas=0.0
+        )
+        foreign[reassign] = 0
+        for seed in range(60):
+            scan = scan_of(walls, Pose2D(), angles, noise=0.01, rng=seed)
+            (grazing,) = [ln for ln in extract_lines(scan, params).lines
+                          if angle_diff(ln.alpha, -math.pi / 2) < 0.05]  # fmt: skip
+            foreign[reassign] += int(np.sum(scan.angles[grazing.indices] > corner))
+    assert foreign[False] >= 15
+    assert foreign[True] == 0
+
+
+def test_end_point_test_drops_a_mixed_pixel_and_keeps_a_noiseless_wall():
+    # A wall x = 2 seen by 31 beams, 2 mm noise; the last reading is a mixed pixel 4 cm
+    # behind the wall (between the wall and a surface farther away).
+    a = np.linspace(-0.3, 0.3, 31)
+    clean = 2.0 / np.cos(a)
+    noisy = clean + np.random.default_rng(3).normal(0.0, 0.002, a.size)
+    noisy[-1] += 0.04
+    params = LineParams(range_sigma=0.002)
+    (ln,) = extract_lines(Scan(ranges=noisy, angles=a), params).lines
+    assert ln.indices.tolist() == list(range(30))
+    (kept,) = extract_lines(Scan(ranges=noisy, angles=a), LineParams(end_sigmas=0.0)).lines
+    assert kept.n_points == 31 and abs(kept.rho - 2.0) > abs(ln.rho - 2.0)
+    # Noiseless: the residuals are rounding, the floor (range_sigma) keeps every end.
+    (exact,) = extract_lines(Scan(ranges=clean, angles=a), params).lines
+    assert exact.n_points == 31
+
+
+def test_end_point_test_drops_the_first_point_behind_a_jump_edge():
+    # A board y = -0.5 seen at grazing incidence ends at x = 3; 20 cm behind its end (less
+    # than max_dist) the grouping goes on to a wall x = 3.2 seen head on, whose first point
+    # lies near the board's extension. Few wall points: they make no line of their own.
+    board = np.array([[0.8, -0.5, 3.0, -0.5]])
+    wall = np.array([[3.2, -0.5, 3.2, -0.44]])
+    a = np.radians(np.arange(-32.0, -8.0, 0.25))
+    r = np.minimum(cast(board, Pose2D(), a), cast(wall, Pose2D(), a))
+    scan = Scan(ranges=r + np.random.default_rng(0).normal(0.0, 0.005, a.size), angles=a)
+    on_wall = np.isclose(r * np.cos(a), 3.2)
+    params = LineParams(max_sigma=0.03, min_points=10, range_sigma=0.005)
+    (board_line,) = [ln for ln in extract_lines(scan, params).lines if ln.rho < 0.6]
+    assert not np.any(on_wall[board_line.indices])
+    off = extract_lines(scan, LineParams(max_sigma=0.03, min_points=10, end_sigmas=0.0))
+    (plain,) = [ln for ln in off.lines if ln.rho < 0.6]
+    assert np.any(on_wall[plain.indices])
 
 
 # --------------------------------------------------------------------------- the seam
@@ -417,7 +508,11 @@ def test_partition_and_merge_on_random_rooms(seed, n, skip):
     params = LineParams(max_sigma=0.03, min_points=3, max_skip=skip)
     res = extract_lines(scan, params)
     _check_partition(scan, res, params)
-    # After merging, no two lines that touch in sweep order still fit one line.
+    # After merging, no two lines that touch in sweep order still fit one line (the end-point
+    # test after the merge may leave such a pair, so it is off here).
+    params = LineParams(max_sigma=0.03, min_points=3, max_skip=skip, end_sigmas=0.0)
+    res = extract_lines(scan, params)
+    _check_partition(scan, res, params)
     r = np.where(scan.valid, scan.ranges, 0.0)
     pts = np.stack([r * np.cos(scan.angles), r * np.sin(scan.angles)], 1)
     rank = np.full(len(scan), -1)
@@ -489,6 +584,10 @@ def test_readings_outside_the_range_limits_are_not_points():
         ({"range_sigma": 0.0}, ValueError, "range_sigma must be finite and > 0"),
         ({"range_sigma": -0.01}, ValueError, "range_sigma must be finite and > 0"),
         ({"merge": 1}, TypeError, "merge must be a bool"),
+        ({"reassign": 1}, TypeError, "reassign must be a bool"),
+        ({"end_sigmas": -1.0}, ValueError, "end_sigmas must be >= 0, got -1.0"),
+        ({"end_sigmas": math.inf}, ValueError, "end_sigmas must be in"),
+        ({"end_sigmas": None}, TypeError, "end_sigmas must be a real number"),
         ({"max_skip": -1}, ValueError, "max_skip must be >= 0, got -1"),
         ({"max_skip": 1.0}, TypeError, "max_skip must be an int"),
         ({"min_length": -0.1}, ValueError, "min_length must be >= 0, got -0.1"),
