@@ -5,7 +5,8 @@ Everything runs on simulated scans (`sim.score_tracking`): the people pipeline
 the scans; the scores come from the simulator's ground truth. Printed:
 
 1. **hall, 10 people, default noise** (`TRACKING_SCENARIO`: a stationary SICK TiM571 at the
-   hall's robot start, 5 simulated minutes per run, several seeds, medians): CLEAR MOT for
+   hall's robot start, on the south-west pillar looking north-east, 5 simulated minutes per
+   run, several seeds, medians): CLEAR MOT for
    both ground-truth variants, leg and person detection AP at 0.3 m and 0.5 m, and the goals
    (MOTA >= 0.90, MOTP <= 0.10 m, at most one identity switch per 5 minutes);
 2. the same for stricter ground truths, which show where the sensor's resolution ends:
@@ -13,7 +14,8 @@ the scans; the scores come from the simulator's ground truth. Printed:
    with people visible only when their legs returned at least k measured beams;
 3. how the figures fall with the **noise** (none, default, 2x and 4x Gaussian range noise and
    outliers, `scaled_noise`), the **crowd density** (5, 10, 20, 30 people) and with them the
-   **occlusion** (the fraction of person-scans fully occluded);
+   **occlusion** (the fraction of person-scans fully occluded), and all default-noise
+   TiM571 runs grouped by that occlusion share;
 4. the same scenario with the finer Hokuyo UTM-30LX (0.25 deg, 40 Hz; frame-counted tracker
    parameters scaled to its rate), for comparison;
 5. the **movement graph** of ``junction`` after 30 simulated minutes (seeds 0 and 1): a
@@ -85,6 +87,8 @@ RANGES = (4.0, 6.0, 8.0, 10.0, 12.0, math.inf)
 BEAMS = (1, 2, 3, 4)
 NOISES = (("none", 0.0), ("default", 1.0), ("2x", 2.0), ("4x", 4.0))
 DENSITIES = (5, 10, 20, 30)
+#: Bins of the share of fully occluded person-scans (percent) for the occlusion table.
+OCCLUSION_BINS = ((0.0, 4.0), (4.0, 8.0), (8.0, 16.0), (16.0, 100.0))
 #: Where the sensor stands to watch each junction: robot base pose (x, y, theta); the mount
 #: of ``junction`` puts the sensor 0.2 m ahead. X: in the south-east corner of the crossing,
 #: looking north-west over all four arms; T: against the south wall, looking north.
@@ -368,6 +372,16 @@ def main(argv=None) -> int:
     print("(noise: Gaussian range sigma and outlier rates x0/x1/x2/x4 of the datasheet "
           "model; density raises the occlusion: occl % is the share of person-scans fully "
           "occluded within each person's first-to-last visible scan)")
+    print()
+    occ_runs = pick(**base, noise=(1.0, 1.0))
+    orows = []
+    for lo, hi in OCCLUSION_BINS:
+        runs = [r for r in occ_runs if lo <= 100 * r["occlusion"]["fully_occluded"] < hi]
+        if runs:
+            orows.append(summary_row(f"occl {lo:g}-{hi:g} % ({len(runs)} runs)", runs))
+    print("3b. by occlusion: every default-noise run above (all crowd sizes and seeds) grouped "
+          "by its share of fully occluded person-scans, medians")
+    print(table(SUMMARY_HEADER, orows))
     print()
     utm = pick(sensor=("hokuyo_utm_30lx", TRACKING_SENSOR))
     if utm:

@@ -10,15 +10,20 @@ precision of leg and person detections, which `TrackingReport.format_table` prin
 The scenario (`TRACKING_SCENARIO`)
 ----------------------------------
 A stationary SICK TiM571 (811 beams over 270 degrees, 15 Hz, 0.05-25 m, its datasheet
-noise: 2 cm range sigma plus outliers) stands at the robot start of ``hall`` (the north-west
-corner, looking across the lobby), and about 10 people are in the hall on average: 10 at the
-start and arrivals at `hall_crowd` rates (Little's law with the measured mean stay
-`HALL_STAY`). The TiM571 is the preset closest to 720 beams that covers the 20 m x 15 m hall;
-the Hokuyo URG-04LX (682 beams) reaches only 5.6 m. Its 0.33 degree steps put two beams on a
-13 cm leg out to about 11 m, and its 0.5 degree footprint (an assumption of the preset) makes
-the beams on a leg's edges mixed pixels: from the corner, many people in the hall return a
-single measured beam per leg, which no leg detector can tell from clutter
-(`TrackingReport.evaluate` scores stricter ground truths that show this).
+noise: 2 cm range sigma plus outliers) stands at the robot start of ``hall`` (at shin height on
+the north-east face of the south-west pillar, looking north-east over the lobby), and about 10
+people are in the hall on average: 10 at the start and arrivals at `hall_crowd` rates
+(Little's law with the measured mean stay `HALL_STAY`). The TiM571 is the preset closest to
+720 beams that covers the 20 m x 15 m hall; the Hokuyo URG-04LX (682 beams) reaches only
+5.6 m. Its 0.33 degree steps put two beams on a 13 cm leg out to about 11 m, and its 0.5
+degree footprint (an assumption of the preset) makes the beams on a leg's edges mixed pixels.
+From the pillar only the empty south-west corner lies behind the sensor: about 97 % of the
+people in the hall are in its field of view, half of them within 5.5 m and 88 % close
+enough for two beams per leg. (The first mount, in the hall's north-west corner, had most
+people 9-17 m away with a single measured beam per leg, which no leg detector can tell from
+clutter, and 41 % of the person-scans fully occluded by people nearer the corner: MOTA 0.39
+there against 0.75 from the pillar, medians of 5 seeds. `TrackingReport.evaluate` scores
+stricter ground truths that show such limits.)
 
 The pipeline's parameters are `TRACKING_PARAMS` (tuned on simulated hall runs; the reasons
 are given there).
@@ -207,7 +212,10 @@ TRACKING_SCENARIO = Scenario(
 )  # fmt: skip
 
 
-#: The pipeline's parameters for `TRACKING_SCENARIO` (tuned on simulated hall runs, seeds 1-3;
+#: The pipeline's parameters for `TRACKING_SCENARIO` (tuned on simulated hall runs, seeds 1-3,
+#: with the sensor in the north-west corner; re-checked from the pillar, seeds 1-2, 5 minutes:
+#: changing the acceleration noise x0.3 or x3, the coasting to 1-1.5 s, the spawn distance to
+#: 0.5 or 1.0 m, or the gate to 99.9 % moves MOTA by at most 0.03 and never for both seeds;
 #: the rest are the library defaults):
 #:
 #: * background: 150 training scans (10 s at 15 Hz, so that people walking through at the

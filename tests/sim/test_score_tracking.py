@@ -7,6 +7,7 @@ import math
 import numpy as np
 import pytest
 
+import worlds
 from processing.people import BackgroundParams, PipelineParams
 from sim.lidar_presets import lidar_preset
 from sim.noise import BeamMixture, GaussianRange, NoiseSpec
@@ -220,7 +221,9 @@ def test_the_truth_is_taken_at_the_middle_beam_in_the_world_frame(report, record
     mid = (recording.beam_angles.size - 1) // 2
     np.testing.assert_array_equal(report.stamps, recording.scan_stamps[k:])
     np.testing.assert_array_equal(report.truth_times, recording.truth["beam_time"][k:, mid])
-    np.testing.assert_allclose(report.sensor_poses[:, :2], [[0.6, 14.4]] * report.n_frames)
+    start = worlds.load("hall").robot.start  # the stationary sensor stands at the robot start
+    np.testing.assert_allclose(report.sensor_poses[:, :2],
+                               [[start.x, start.y]] * report.n_frames)
     status = report.truth["status"]
     assert set(np.unique(status).tolist()) <= {VISIBLE, OCCLUDED, HIDDEN, OUT_OF_VIEW}
     seen = report.truth["leg_beams"].sum(axis=1) > 0

@@ -1,7 +1,11 @@
 # A 20 m x 15 m entrance hall (x 0..20, y 0..15 m) with a glass facade and 3 m main entrance
 # to the south, doors to the west, the east and two to the north, four pillars, a kiosk,
-# benches and a reception desk. The robot start is a stationary sensor in the north-west
-# corner looking across the hall; the robot route is a patrol for moving-sensor runs.
+# benches and a reception desk. The robot start is a stationary sensor at shin height on the
+# north-east face of the south-west pillar, looking north-east over the lobby (its 270 degree
+# field of view leaves only the empty south-west corner behind it: from there about 97 % of
+# the people in the hall are within 17 m, half of them within 5.5 m, where a 0.33 degree laser
+# puts at least two beams on a leg; from the north-west corner most people were 9-17 m away
+# with one beam per leg); the robot route is a patrol for moving-sensor runs.
 version: 1
 purpose: Open lobby with pillars and five entrances, watched by a stationary sensor.
 
@@ -46,7 +50,7 @@ regions:
   reception: {kind: goal, type: rectangle, center: [10.0, 12.6], size: [1.2, 0.4]}
 
 robot:
-  start: {x: 0.6, y: 14.4, theta_deg: -45.0}    # the stationary sensor
+  start: {x: 6.45, y: 4.95, theta_deg: 45.0}    # the stationary sensor, at the SW pillar
   footprint_radius: 0.3
   route: [[3.0, 12.5], [17.0, 12.5], [17.0, 2.5], [3.0, 2.5]]
   loop: true

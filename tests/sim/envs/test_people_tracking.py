@@ -5,6 +5,7 @@ import numpy as np
 import pytest
 
 import sim.envs  # noqa: F401
+import worlds
 from sim.envs.people_tracking import TrackingRewards
 
 PT = "scanbench/PeopleTracking-v0"
@@ -101,7 +102,8 @@ def test_ground_truth_is_in_the_sensor_frame():
 def test_reset_info_gives_the_sensor_pose():
     env = make(world="hall")
     obs, info = env.reset(seed=0)
-    np.testing.assert_allclose(info["sensor_pose"], [0.6, 14.4, -np.pi / 4])
+    start = worlds.load("hall").robot.start  # the hall's sensor mount is the identity
+    np.testing.assert_allclose(info["sensor_pose"], [start.x, start.y, start.theta])
     assert sorted(obs) == ["scan", "scan_valid"]
 
 
