@@ -372,10 +372,14 @@ def cmd_bench(args) -> int:
         raise BenchUsageError("--address goes with --backend ray")
     from sim.bench_store import Store
     from sim.bench_suite import load_suite
+    from sim.cli import check_output
 
     suite = load_suite(args.suite)
+    check_output("--db", args.db)
+    baseline = _check_report_args(args)
     if args.dry_run:
         return _dry_run(suite, args.db)
+    args.db.parent.mkdir(parents=True, exist_ok=True)
     tty = sys.stderr.isatty()
     progress = None if args.no_progress else _Progress(suite.name, rich=tty)
     summary = run_suite(suite, args.db, backend=args.backend, workers=args.workers,
@@ -383,7 +387,8 @@ def cmd_bench(args) -> int:
     with Store(args.db, readonly=True) as store:
         rows = store.rows(suite.name)
         definitions = store.suites()
-    code = _report(_current(rows, definitions), {suite.name: definitions[suite.name]}, args)
+    code = _report(_current(rows, definitions), {suite.name: definitions[suite.name]}, args,
+                   baseline)
     if summary.failed and not args.allow_failures:
         print(f"{summary.failed} cells failed (see `scanbench report {args.db} --failures`)",
               file=sys.stderr)
@@ -410,10 +415,26 @@ def _dry_run(suite: Suite, db: Path) -> int:
     return 0
 
 
+def _check_report_args(args) -> list[dict] | None:
+    """Check the output paths and read the ``--baseline`` before anything runs; the baseline.
+
+    A bad ``--markdown`` or ``--plots`` path, or a missing or unreadable baseline, fails
+    before a suite runs, not after.
+    """
+    from sim.cli import check_output
+
+    if args.markdown is not None:
+        check_output("--markdown", args.markdown)
+    if args.plots is not None:
+        check_output("--plots", args.plots, directory=True)
+    return None if args.baseline is None else load_baseline(args.baseline)
+
+
 def cmd_report(args) -> int:
     """``scanbench report``: leaderboard, Markdown, plots and gates of a database."""
     from sim.bench_store import Store
 
+    baseline = _check_report_args(args)
     with Store(args.db, readonly=True) as store:
         definitions = store.suites()
         if args.suite is not None and args.suite not in definitions:
@@ -433,7 +454,7 @@ def cmd_report(args) -> int:
             if r["status"] != "ok":
                 print(f"{r['suite']} {r['task']}/{r['algorithm']} {r['world']} {r['sensor']} "
                       f"noise={r['noise']} crowd={r['crowd']} seed={r['seed']}: {r['error']}")
-    return _report(rows, definitions, args)
+    return _report(rows, definitions, args, baseline)
 
 
 def _current(rows: list[dict], definitions: dict) -> list[dict]:
@@ -450,13 +471,17 @@ def _current(rows: list[dict], definitions: dict) -> list[dict]:
     return out
 
 
-def _report(rows: list[dict], definitions: dict, args) -> int:
-    """Print the leaderboard, write Markdown and plots, check the gates; the exit code."""
+def _report(rows: list[dict], definitions: dict, args, baseline: list[dict] | None = None) -> int:
+    """Print the leaderboard, write Markdown and plots, check the gates; the exit code.
+
+    ``baseline`` is the ``--baseline`` file's rows, read beforehand (`_check_report_args`).
+    """
     selected = {name: d.get("metrics", {}) for name, d in definitions.items()}
     groups = leaderboard(rows, by=args.by)
     ts = tables(groups, selected)
     render_rich(ts, _console())
     if args.markdown is not None:
+        args.markdown.parent.mkdir(parents=True, exist_ok=True)
         args.markdown.write_text(render_markdown(ts), encoding="utf-8")
         print(f"markdown: {args.markdown}")
     if args.plots is not None:
@@ -469,7 +494,7 @@ def _report(rows: list[dict], definitions: dict, args) -> int:
         gates += [Gate(**g) for d in definitions.values() for g in d.get("gates", [])]
     violations = check_gates(groups, gates)
     if args.baseline is not None:
-        old = load_baseline(args.baseline)
+        old = load_baseline(args.baseline) if baseline is None else baseline
         tasks = {r["task"] for r in rows} | {r["task"] for r in old}
         specs = {}
         for t in sorted(tasks):
@@ -488,9 +513,12 @@ def _report(rows: list[dict], definitions: dict, args) -> int:
 def cmd_export(args) -> int:
     """``scanbench export``: write a database's results as CSV, Parquet or JSON."""
     from sim.bench_store import Store, export_rows
+    from sim.cli import check_output
 
+    check_output("output file", args.out)
     with Store(args.db, readonly=True) as store:
         rows = store.rows(args.suite)
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     path = export_rows(rows, args.out, args.format)
     print(f"exported {len(rows)} cells to {path}")
     return 0
@@ -517,8 +545,10 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("scanbench: interrupted", file=sys.stderr)
         return 130
-    except (ValueError, TypeError, OSError) as exc:
-        print(f"scanbench: error: {exc}", file=sys.stderr)
+    except (ValueError, TypeError, OSError, ScanbenchError) as exc:
+        from sim.cli import _one_line
+
+        print(f"scanbench: error: {_one_line(exc)}", file=sys.stderr)
         return 2
 
 

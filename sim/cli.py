@@ -2,6 +2,9 @@
 
 Every bad argument or input file ends in one line on stderr and exit code 2; a run prints a
 summary on stdout. A progress bar shows on a terminal for runs longer than a few seconds.
+Output paths are checked before anything runs (`check_output`): a file name that is an
+existing directory, or a directory name that is an existing file, is refused; missing
+parent directories are created when the output is written.
 """
 
 from __future__ import annotations
@@ -9,6 +12,7 @@ from __future__ import annotations
 import argparse
 import json
 import logging
+import os
 import sys
 import time
 from collections.abc import Sequence
@@ -16,7 +20,9 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ["main"]
+from sim.errors import ScanbenchError
+
+__all__ = ["check_output", "main"]
 
 _log = logging.getLogger(__name__)
 
@@ -24,13 +30,59 @@ _log = logging.getLogger(__name__)
 EXIT_USAGE = 2
 
 
-class _UsageError(Exception):
+class _UsageError(ValueError):
     """A bad argument: reported in one line, exit code 2."""
 
 
 class _Parser(argparse.ArgumentParser):
     def error(self, message: str):  # one line, no usage dump
         raise _UsageError(message)
+
+
+def _one_line(exc: BaseException) -> str:
+    """The message of ``exc`` on one line (YAML and SQLite errors span several)."""
+    text = " ".join(part.strip() for part in str(exc).splitlines() if part.strip())
+    return text or type(exc).__name__
+
+
+def check_output(flag: str, path: Path, *, directory: bool = False) -> Path:
+    """Check an output path before anything runs; the path.
+
+    Parameters
+    ----------
+    flag : str
+        The option that named it (``"--rrd"``), for the message.
+    path : pathlib.Path
+        A file to write (``directory=False``) or a directory to write into.
+    directory : bool
+        Whether ``path`` names a directory.
+
+    Raises
+    ------
+    ValueError
+        A file name that is an existing directory, a directory name that is an existing
+        file, or a missing parent below something that is not a writable directory.
+    """
+    path = Path(path)
+    if directory and path.exists() and not path.is_dir():
+        raise _UsageError(f"{flag} {path}: exists and is not a directory")
+    if not directory and path.is_dir():
+        raise _UsageError(f"{flag} {path}: is a directory; expected a file name")
+    ancestor = path if directory else path.parent
+    while not ancestor.exists() and ancestor != ancestor.parent:
+        ancestor = ancestor.parent
+    ancestor = ancestor if str(ancestor) else Path(".")
+    if not ancestor.is_dir():
+        raise _UsageError(f"{flag} {path}: {ancestor} is not a directory")
+    if not os.access(ancestor, os.W_OK | os.X_OK):
+        raise _UsageError(f"{flag} {path}: directory {ancestor} is not writable")
+    return path
+
+
+def _parent_made(path: Path) -> Path:
+    """``path``, after creating its missing parent directories."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    return path
 
 
 def _positive_float(text: str) -> float:
@@ -145,15 +197,13 @@ def main(argv: Sequence[str] | None = None) -> int:
     try:
         args = _parser().parse_args(argv)
         return _COMMANDS[args.command](args)
-    except _UsageError as exc:
-        print(f"scanbench: error: {exc}", file=sys.stderr)
-        return EXIT_USAGE
     except KeyboardInterrupt:
         print("scanbench: interrupted", file=sys.stderr)
         return 130
-    except (ValueError, TypeError, OSError) as exc:
-        # Validation errors of worlds, scenarios, sensors and files carry a full message.
-        print(f"scanbench: error: {exc}", file=sys.stderr)
+    except (ValueError, TypeError, OSError, ScanbenchError) as exc:
+        # Usage errors and the validation errors of worlds, scenarios, sensors, suites and
+        # files carry a full message.
+        print(f"scanbench: error: {_one_line(exc)}", file=sys.stderr)
         return EXIT_USAGE
 
 
@@ -177,10 +227,23 @@ def _cmd_sensors(args) -> int:
     return 0
 
 
+#: The first bytes of a rerun recording file (``RRF0``, ``RRF1``, ``RRF2``, ...).
+_RRD_MAGIC = b"RRF"
+
+
 def _cmd_view(args) -> int:
     from sim.viz import open_viewer
 
-    open_viewer(args.file)
+    path = args.file
+    if path.is_file():
+        with path.open("rb") as f:
+            head = f.read(len(_RRD_MAGIC))
+        if head != _RRD_MAGIC:
+            raise _UsageError(f"{path}: not a rerun recording (.rrd) file")
+    code = open_viewer(path).returncode
+    if code:
+        print(f"scanbench: the rerun viewer exited with code {code}", file=sys.stderr)
+        return 1
     return 0
 
 
@@ -201,11 +264,11 @@ def _cmd_run(args) -> int:
     scenario.lidar_spec()
     if tracker is not None and scenario.crowd is None:
         raise _UsageError("--tracker: the scenario has no people to track (--people 0)")
-    if args.out is not None and args.out.exists() and not args.out.is_dir():
-        raise _UsageError(f"--out {args.out}: exists and is not a directory")
+    if args.out is not None:
+        check_output("--out", args.out, directory=True)
     for flag, path in (("--json", args.json), ("--rrd", args.rrd)):
-        if path is not None and not path.parent.is_dir():
-            raise _UsageError(f"{flag} {path}: directory {path.parent} does not exist")
+        if path is not None:
+            check_output(flag, path)
     if isinstance(args.seeds, tuple):
         seeds = args.seeds
     else:
@@ -235,7 +298,7 @@ def _cmd_run(args) -> int:
         path = recording.save(args.out / "recording.npz")
         print(f"recording: {path}")
     if args.json is not None:
-        tmp = args.json.with_name(args.json.name + ".part")
+        tmp = _parent_made(args.json).with_name(args.json.name + ".part")
         tmp.write_text(json.dumps(result.to_dict(), indent=1, allow_nan=False) + "\n",
                        encoding="utf-8")
         tmp.replace(args.json)
@@ -245,7 +308,7 @@ def _cmd_run(args) -> int:
 
         first = result.first
         print("rerun: " + str(write_run_rrd(
-            recording, spec, args.rrd, localization=first.get("localization"),
+            recording, spec, _parent_made(args.rrd), localization=first.get("localization"),
             features=first.get("features"), tracking=first.get("tracking"), scores=table)))
     return 1 if args.strict and not result.ok else 0
 
@@ -256,16 +319,19 @@ def _run_scenario(args, *, tracking: bool):
     from sim.scenario import DEFAULT_SCENARIO
 
     changes = {"seed": args.seed, "noise": args.noise}
-    if tracking and args.world is None:
-        from sim.score_tracking import TRACKING_SCENARIO, hall_crowd
+    try:
+        if tracking and args.world is None:
+            from sim.score_tracking import TRACKING_SCENARIO, hall_crowd
 
-        base = TRACKING_SCENARIO.replace(duration=60.0)
-        crowd = None if args.people == 0 else hall_crowd(args.people or 10)
-    else:
-        base = DEFAULT_SCENARIO
-        crowd = None if args.people == 0 else (
-            CrowdSpec(initial=args.people, arrival_rate=0.01 * args.people) if args.people
-            else base.crowd)
+            base = TRACKING_SCENARIO.replace(duration=60.0)
+            crowd = None if args.people == 0 else hall_crowd(args.people or 10)
+        else:
+            base = DEFAULT_SCENARIO
+            crowd = None if args.people == 0 else (
+                CrowdSpec(initial=args.people, arrival_rate=0.01 * args.people) if args.people
+                else base.crowd)
+    except ValueError as exc:
+        raise _UsageError(f"--people {args.people}: {_one_line(exc)}") from None
     if args.people is not None:
         changes["crowd"] = crowd
     if args.world is not None:
@@ -340,9 +406,27 @@ def _add_replay_arguments(parser: argparse.ArgumentParser) -> None:
 
 def _cmd_replay(args: argparse.Namespace) -> int:
     """``scanbench replay``: a real log or bag through the processing pipeline."""
-    from sim.replay import ReplayOptions, replay
+    from sim.replay import ReplayOptions, detect_format, replay
     from sim.viz import plot_trajectories
 
+    if not args.source.exists():
+        raise _UsageError(f"{args.source}: no such log or bag")
+    if detect_format(args.source) == "carmen":
+        for flag, value in (("--topic", args.topic), ("--odometry-topic", args.odometry_topic)):
+            if value is not None:
+                raise _UsageError(f"{flag} {value}: {args.source} is a CARMEN log, which has "
+                                  "no topics (topics are for ROS bags: .bag, .db3, .mcap or a "
+                                  "bag directory)")
+    for flag, path in (("--rrd", args.rrd), ("--summary", args.summary), ("--png", args.png)):
+        if path is not None:
+            check_output(flag, path)
+    if args.tum is not None:
+        check_output("--tum", args.tum, directory=True)
+    if args.png is not None:
+        try:
+            import matplotlib  # noqa: F401
+        except ImportError:
+            raise _UsageError("--png needs matplotlib, which is not installed") from None
     filters = tuple(f.strip() for f in args.filters.split(",") if f.strip())
     options = ReplayOptions(
         source=args.source, kind=args.kind, max_range=args.max_range, topic=args.topic,
@@ -350,10 +434,10 @@ def _cmd_replay(args: argparse.Namespace) -> int:
         corners=not args.no_corners, odometry=not args.no_odometry, people=args.people,
         gate_probability=args.gate, max_scans=args.max_scans,
         errors="skip" if args.skip_errors else "raise")  # fmt: skip
-    summary = replay(options, rrd=args.rrd)
+    summary = replay(options, rrd=None if args.rrd is None else _parent_made(args.rrd))
     print(summary.to_text())
     if args.summary is not None:
-        tmp = args.summary.with_name(args.summary.name + ".part")
+        tmp = _parent_made(args.summary).with_name(args.summary.name + ".part")
         tmp.write_text(json.dumps(summary.to_dict(), indent=1), encoding="utf-8")
         tmp.replace(args.summary)
         print(f"summary: {args.summary}")
@@ -369,7 +453,7 @@ def _cmd_replay(args: argparse.Namespace) -> int:
                 tmp.replace(target)
                 print(f"tum: {target}")
     if args.png is not None:
-        print(f"png: {plot_trajectories(summary, args.png)}")
+        print(f"png: {plot_trajectories(summary, _parent_made(args.png))}")
     return 0
 
 

@@ -761,6 +761,12 @@ def evaluate(scenario: Scenario, seeds: Sequence[int], *,
     -------
     Evaluation
         The first seed's recording and reports are kept in ``first``.
+
+    Raises
+    ------
+    ValueError
+        Bad seeds or algorithms, or a run too short to hold one complete scan when there is
+        something to score.
     """
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario must be a Scenario, got {type(scenario).__name__}")
@@ -807,6 +813,12 @@ def evaluate(scenario: Scenario, seeds: Sequence[int], *,
         runs.append(SeedRun(seed, wall, steps, recording.num_scans,
                             int(recording.collisions[-1]) if steps else 0,
                             int(np.unique(recording.people["id"]).size)))
+        if recording.num_scans == 0 and (rows or features):
+            lidar = base.lidar_spec()
+            raise ValueError(
+                f"seed {seed}: the {base.duration:g} s run holds no complete scan (a "
+                f"{lidar.name} scan takes {1.0 / lidar.scan_rate:g} s), so there is nothing "
+                "to score; give a longer duration")
         keep = k == 0
         if keep:
             first["recording"] = recording

@@ -227,7 +227,9 @@ def test_a_plain_run_prints_only_the_summary(capsys):
         (["--tracker", "default", "--people", "0"], "no people to track"),
         (["--seeds", "0"], "expected a count >= 1"),
         (["--seeds", "1,1"], "expected distinct seeds"),
-        (["--json", "/no/such/dir/s.json"], "--json /no/such/dir/s.json: directory"),
+        # a missing parent directory is created; one that is a file is refused up front
+        (["--json", f"{__file__}/s.json"], f"--json {__file__}/s.json: {__file__} is not a "
+                                           "directory"),
     ],
 )
 def test_bad_algorithm_arguments_are_one_line_usage_errors(argv, match, capsys):
