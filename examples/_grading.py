@@ -45,10 +45,15 @@ def load_solution(path: Path, name: str):
     path = Path(path)
     if not path.is_file():
         raise StudentError(f"--solution {path}: no such file")
+    if path.suffix != ".py":
+        raise StudentError(f"--solution {path}: expected a Python file (.py)")
     spec = importlib.util.spec_from_file_location(f"solution_{path.stem}", path)
     module = importlib.util.module_from_spec(spec)
     try:
         spec.loader.exec_module(module)
+    except SyntaxError as e:  # its frames are importlib's: the place is in the error itself
+        raise StudentError(f"importing {path} failed: SyntaxError: {e.msg} "
+                           f"(at {Path(e.filename or path).name}:{e.lineno})") from e
     except Exception as e:
         raise StudentError(f"importing {path} failed: {type(e).__name__}: {e}{_where(e)}") from e
     if not hasattr(module, name):

@@ -185,12 +185,22 @@ def load_baseline(path: str | Path) -> list[dict]:
         raise GateError(f"{path}: not a scanbench results export (expected format "
                         f"{EXPORT_FORMAT!r}; write one with `scanbench export DB FILE.json`)")
     rows = []
-    for r in data["rows"]:
+    for i, r in enumerate(data["rows"]):
         if not isinstance(r, Mapping) or not isinstance(r.get("metrics"), Mapping):
             raise GateError(f"{path}: malformed result row {str(r)[:60]!r}")
-        metrics = {k: (math.nan if v is None else float(v)) for k, v in r["metrics"].items()}
+        metrics = {k: _metric_value(v, path, i, k) for k, v in r["metrics"].items()}
         rows.append(dict(r) | {"metrics": metrics})
     return rows
+
+
+def _metric_value(value, path, row: int, name: str) -> float:
+    """A baseline metric as a float (None is NaN); anything else is refused, named."""
+    if value is None:
+        return math.nan
+    if isinstance(value, bool) or not isinstance(value, int | float):
+        raise GateError(f"{path}: row {row}: metric {name!r} must be a number or null, "
+                        f"got {value!r}")
+    return float(value)
 
 
 def check_baseline(new: Sequence, old: Sequence, metrics: Mapping, *, rel_tol: float = 0.05,

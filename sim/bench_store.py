@@ -148,6 +148,8 @@ class Store:
             raise StoreError(f"{self.path}: is a directory, not a results database")
         new = not self.path.exists() or self.path.stat().st_size == 0
         if new and readonly:
+            if self.path.exists():
+                raise StoreError(f"{self.path}: an empty file, not a results database")
             raise StoreError(f"{self.path}: no such results database")
         if not new:
             self._check_magic()

@@ -268,6 +268,22 @@ def test_missing_solution_file(exercises, capsys, tmp_path):
     assert rc == 1
 
 
+def test_solution_must_be_a_python_file(exercises, capsys, tmp_path):
+    notes = tmp_path / "notes.txt"
+    notes.write_text("x\n")
+    rc, verdict = _run(exercises, capsys, "icp", "--solution", str(notes))
+    assert verdict == f"FAIL: --solution {notes}: expected a Python file (.py)"
+    assert rc == 1
+
+
+def test_syntax_error_names_the_students_line(exercises, capsys, tmp_path):
+    path = _solution(tmp_path, "def median_filter(ranges, wsize):\n    return (\n")
+    rc, verdict = _run(exercises, capsys, "median", "--solution", path)
+    assert verdict.startswith("FAIL: importing ") and "SyntaxError" in verdict, verdict
+    assert "(at solution.py:2)" in verdict, verdict
+    assert rc == 1
+
+
 @pytest.mark.parametrize("result", ["[1.0]", "None", "[(1, 0.0, 0.0), (1, 1.0, 1.0)]"])
 def test_tracker_result_must_be_tracks_with_ids(exercises, capsys, tmp_path, result):
     source = f"""

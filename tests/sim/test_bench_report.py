@@ -182,3 +182,12 @@ def test_baseline_file_errors(tmp_path):
     (tmp_path / "y.json").write_text('{"rows": []}')
     with pytest.raises(GateError, match="not a scanbench results export"):
         load_baseline(tmp_path / "y.json")
+
+
+@pytest.mark.parametrize("value", ['"x"', "[1, 2]", "true"])
+def test_baseline_metric_must_be_a_number(tmp_path, value):
+    path = tmp_path / "bad.json"
+    path.write_text('{"format": "scanbench-bench-results/1", "rows": '
+                    f'[{{"metrics": {{"tp_rate": 0.5}}}}, {{"metrics": {{"tp_rate": {value}}}}}]}}')
+    with pytest.raises(GateError, match=r"bad.json: row 1: metric 'tp_rate' must be a number"):
+        load_baseline(path)

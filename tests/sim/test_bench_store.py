@@ -103,6 +103,9 @@ def test_readonly_store_refuses_writes_and_missing_files(tmp_path, results):
     _, res = results
     with pytest.raises(StoreError, match="no such results database"):
         Store(tmp_path / "none.sqlite", readonly=True)
+    (tmp_path / "empty.sqlite").touch()
+    with pytest.raises(StoreError, match="an empty file, not a results database"):
+        Store(tmp_path / "empty.sqlite", readonly=True)
     db = tmp_path / "r.sqlite"
     Store(db).close()
     with Store(db, readonly=True) as store, pytest.raises(StoreError, match="read-only"):
