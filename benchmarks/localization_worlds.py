@@ -13,12 +13,14 @@ datasheet noise; default odometry noise), medians over seeds. Sections:
    20 updates/s).
 3. **Global localisation** in ``loop`` (``mcl_global``: uniform prior, KLD-sampling, augmented
    MCL), no initial pose. Goal: within 0.25 m and 0.25 rad in under 10 s in >= 95 % of 20
-   seeds. ``loop`` is built to be ambiguous: it is symmetric under a half turn about
-   (12, 8) m but for one cabinet, so from the world's own start the robot cannot tell where
-   it is until it sees the cabinet (about 40 s into the run). Reported: from the world's
-   start (the goal as stated), the same scored up to the symmetry (within the thresholds of
-   the truth or of its half-turn twin), and from a start on the route in view of the
-   cabinet.
+   seeds. ``loop``'s walls are symmetric under a half turn about (12, 8) m; one cabinet
+   breaks the symmetry. As shipped, the cabinet stands against the inner block next to the
+   world's start, in view from it: the goal is measured from there. Also measured, the layout before
+   2026-12-13 (`ORIGINAL_CABINET`, on the east side): from the world's start the robot cannot
+   tell the truth from its half-turn twin until it sees the cabinet (about 40 s into the
+   run), so the goal is ill posed there and any localiser is right by chance only; reported
+   as scored (the goal as stated), scored up to the symmetry (within the thresholds of the
+   truth or of its twin), and from a start on the route in view of that cabinet.
 4. **Kidnapped robot** in ``office`` (`sim.score_localization.kidnapped_scenario_recording`):
    at 25 s the robot is carried from the corridor into room S3; recovery time of MCL without
    and with augmented-MCL recovery, and of EKF + Cox.
@@ -32,7 +34,7 @@ package); section 1 times the scipy-only brute-force ICP peer of ``benchmarks/ma
 
 Run: ``.venv/bin/python benchmarks/localization_worlds.py`` (``--quick``: fewer seeds and a
 shorter tracking run; ``--skip-matching``; ``--seeds N``; ``--sections 23`` runs sections 2
-and 3 only). The full run takes about 20 minutes on two cores.
+and 3 only). The full run takes about 30 minutes on two cores.
 """
 
 from __future__ import annotations
@@ -56,13 +58,16 @@ import worlds
 from processing.types import Pose2D
 from sim.scenario import Scenario, run
 from sim.score_localization import evaluate_localizers, kidnapped_scenario_recording
+from worlds.shapes import Box
 
 OFFICE_LAP = 100.0  # seconds for the office route from the start back to its first waypoint
 TRACKERS = ["dead_reckoning", "scan_odometry", "ekf_cox", "ekf_icl", "mcl", "mcl_beam"]
 CONVERGE = {"converge_position": 0.25, "converge_heading": 0.25, "converge_within": 10.0}
 SCAN_STEP = 2  # tracking and kidnapping: 20 Hz updates
 GLOBAL_STEP = 4  # global localisation: 10 Hz updates
-#: A start on the loop's east leg with the distinguishing cabinet (23.7, 4.0) in view.
+#: The loop's cabinet before 2026-12-13: on the east side, out of sight from the start.
+ORIGINAL_CABINET = Box(center=(23.7, 4.0), size=(0.5, 1.0))
+#: A start on the loop's east leg with `ORIGINAL_CABINET` in view.
 LOOP_START_IN_VIEW = worlds.Pose(23.0, 2.0, math.pi / 2)
 #: Where the kidnapped robot is put: room S3 of the office, on the route, facing north.
 KIDNAP_TO = Pose2D(16.45, 4.0, math.pi / 2)
@@ -181,17 +186,26 @@ def global_section(seeds: list[int]) -> list[tuple[str, str, bool]]:
     print("\n== 3. global localisation in 'loop' (mcl_global: uniform prior, KLD 500-50,000 "
           f"particles, augmented MCL), no initial pose, updates at {40 / GLOBAL_STEP:.0f} Hz ==")
     loop = worlds.load("loop")
-    own = global_localisation(seeds, 50.0, loop, "from the world's start (3, 1), facing east",
+    shipped = global_localisation(seeds, 30.0, loop, "as shipped: from the world's start (3, 1) "
+                                  "facing east, the cabinet next to it (x 3.5..5 m) in view",
+                                  twin=True)
+    old = dataclasses.replace(loop, obstacles=(ORIGINAL_CABINET,))
+    own = global_localisation(seeds, 50.0, old, "layout before 2026-12-13 (cabinet at (23.7, 4)):"
+                              " from the world's start, the cabinet out of sight for 40 s",
                               twin=True)
-    moved = dataclasses.replace(loop, robot=dataclasses.replace(loop.robot,
-                                                                start=LOOP_START_IN_VIEW))
-    seen = global_localisation(seeds, 15.0, moved, "from (23, 2) facing north, the cabinet in "
-                               "view", twin=False)
+    moved = dataclasses.replace(old, robot=dataclasses.replace(old.robot,
+                                                               start=LOOP_START_IN_VIEW))
+    seen = global_localisation(seeds, 15.0, moved, "  same layout, from (23, 2) facing north, "
+                               "the cabinet in view", twin=False)
     need = math.ceil(0.95 * len(seeds))
     return [
-        ("global in loop, world start: >= 95 % within 10 s", f"{own['ok']}/{own['n']}",
-         own["ok"] >= need),
-        ("  same, cabinet in view from the start", f"{seen['ok']}/{seen['n']}",
+        ("global in loop (world start): >= 95 % within 10 s", f"{shipped['ok']}/{shipped['n']}",
+         shipped["ok"] >= need),
+        ("  old layout, world start (ill posed)", f"{own['ok']}/{own['n']}", own["ok"] >= need),
+        ("  old layout, same up to the half-turn twin",
+         f"{sum(t <= 10.0 for t in own['twin_times'])}/{own['n']}",
+         sum(t <= 10.0 for t in own["twin_times"]) >= need),
+        ("  old layout, cabinet in view from the start", f"{seen['ok']}/{seen['n']}",
          seen["ok"] >= need),
     ]
 

@@ -9,14 +9,17 @@ driven, with the world's sensor mount; each current pose is the reference moved 
 current pose is at least 0.25 m from everything (else the next reference pose is tried).
 
 Peer: the scipy-only brute-force point-to-point ICP of ``benchmarks/matching.py`` (no 2D ICP
-package is listed in the package index this project uses).
+package is listed in the package index this project uses). Also timed in the same run, the
+matchers as they were before 2026-12-13 (`BEFORE`: PL-ICP on Censi's two-point segments, ICP
+paired with the nearest samples, neither restarting), so the changes show as ratios.
 
 Blocks (every match starts from the identity, from two `Scan` objects, everything timed):
 
 * ``0.5 m / 10 deg``: motions of 0.5 m in evenly spread directions and +-10 degrees; median
   position and heading errors, iterations, time per match and the peer/ours time ratio.
 * ``1 m / 30 deg band``: random motions up to 1 m and 30 degrees; a match succeeds with an
-  error below 20 mm and 0.5 degrees.
+  error below 20 mm and 0.5 degrees. Every pair counts (a ``degenerate`` one too); the
+  statuses the matchers reported are printed beside the counts.
 
 Goals (issue "scan matching and localisation"): PL-ICP <= 2 mm, <= 0.02 deg, <= 10
 iterations, <= 2.5 ms per match, 40 of 40 in the band; ICP <= 5 mm, <= 0.2 deg, <= 5 ms,
@@ -45,7 +48,7 @@ from matching import peer_icp  # benchmarks/matching.py
 
 import worlds
 from processing.geometry import build_segment_index, cast_scan
-from processing.matching import icp, plicp, prepare_scan
+from processing.matching import ICPParams, PLICPParams, icp, plicp, prepare_scan
 from processing.matching.steps import inverse_condition
 from processing.types import Pose2D, Scan
 from sim.lidar import simulate_scan
@@ -63,6 +66,15 @@ WEAK = 0.2
 LIDAR = LidarSpec.from_fov("rplidar-like 360", 2 * math.pi, beams=BEAMS, angle_min=-math.pi,
                            range_min=0.15, range_max=12.0, scan_rate=10.0)
 NOISE = NoiseSpec((GaussianRange(SIGMA, 0.0),))
+#: The matchers before 2026-12-13, for comparison in the same run: PL-ICP on Censi's segments
+#: through two neighbouring points, ICP paired with the nearest samples and stopping at 1e-5 m /
+#: 1e-6 rad, neither restarting.
+BEFORE = {
+    "PL-ICP, before": (plicp, PLICPParams(line_fit=False, restart=False)),
+    "ICP, before": (icp, ICPParams(segments=False, restart=False, epsilon_xy=1e-5,
+                                   epsilon_theta=1e-6)),
+}
+OURS = {"PL-ICP": (plicp, None), "ICP": (icp, None)}
 
 
 @dataclass
@@ -166,16 +178,16 @@ def accuracy_block(scene: Scene, trials: int, repeats: int, rng) -> dict:
     motions = [Pose2D(0.5 * math.cos(2 * math.pi * k / trials),
                       0.5 * math.sin(2 * math.pi * k / trials),
                       math.radians(10.0) * (1 if k % 2 else -1)) for k in range(trials)]
-    rows = {n: {"xy": [], "th": [], "it": [], "t": [], "status": [], "weak": []}
-            for n in ("PL-ICP", "ICP", "peer ICP (brute force)")}
+    matchers = {**OURS, **BEFORE}
+    rows = {n: {"xy": [], "th": [], "it": [], "t": [], "status": [], "weak": [], "restarts": 0}
+            for n in (*matchers, "peer ICP (brute force)")}
     for a, m in pairs(scene, motions):
         ref, cur = scene.scan(a, rng), scene.scan(a @ m, rng)
         weak = conditioning(ref) < WEAK
         for row in rows.values():
             row["weak"].append(weak)
-        for name, fn in (("PL-ICP", lambda r=ref, c=cur: plicp(r, c)),
-                         ("ICP", lambda r=ref, c=cur: icp(r, c))):
-            res, t = _timed(fn, repeats)
+        for name, (fn, params) in matchers.items():
+            res, t = _timed(lambda r=ref, c=cur, f=fn, p=params: f(r, c, None, p), repeats)
             e_xy, e_th = _error(res.pose, m)
             row = rows[name]
             row["xy"].append(e_xy)
@@ -183,6 +195,7 @@ def accuracy_block(scene: Scene, trials: int, repeats: int, rng) -> dict:
             row["it"].append(res.iterations)
             row["t"].append(t)
             row["status"].append(res.status)
+            row["restarts"] += "restarts" in res.message
         (est, its), t = _timed(lambda r=ref, c=cur: peer_icp(r.points(), c.points()),
                                max(1, repeats // 3))
         e_xy, e_th = _error(est, m)
@@ -194,24 +207,33 @@ def accuracy_block(scene: Scene, trials: int, repeats: int, rng) -> dict:
     return rows
 
 
-def band_block(scene: Scene, trials: int, rng) -> tuple[dict, list]:
-    """Random motions up to 1 m / 30 deg from the identity: successes and failures."""
+def band_block(scene: Scene, trials: int, rng) -> tuple[dict, list, dict]:
+    """Random motions up to 1 m / 30 deg from the identity: successes, failures, statuses.
+
+    Every pair counts; a failed match is listed with the status its matcher reported, and the
+    statuses (``degenerate`` among them) are counted per matcher.
+    """
     motions = [rigid_motion(rng, 1.0, math.radians(30.0)) for _ in range(trials)]
-    ok = {"PL-ICP": 0, "ICP": 0, "peer ICP (brute force)": 0}
+    matchers = {**OURS, **BEFORE}
+    ok = {n: 0 for n in (*matchers, "peer ICP (brute force)")}
+    statuses: dict[str, dict[str, int]] = {n: {} for n in matchers}
     failures = []
     for a, m in pairs(scene, motions, start=1):
         ref, cur = scene.scan(a, rng), scene.scan(a @ m, rng)
         weak = conditioning(ref) < WEAK
-        results = {"PL-ICP": plicp(ref, cur), "ICP": icp(ref, cur)}
+        results = {n: fn(ref, cur, None, p) for n, (fn, p) in matchers.items()}
         ests = {n: r.pose for n, r in results.items()}
         ests["peer ICP (brute force)"] = peer_icp(ref.points(), cur.points())[0]
         for name, est in ests.items():
             e_xy, e_th = _error(est, m)
             good = e_xy < 0.02 and e_th < math.radians(0.5)
             ok[name] += good
-            if not good and name in results:
+            if name in results:
+                st = results[name].status
+                statuses[name][st] = statuses[name].get(st, 0) + 1
+            if not good and name in OURS:
                 failures.append((name, a, m, e_xy, e_th, results[name].status, weak))
-    return ok, failures
+    return ok, failures, statuses
 
 
 def goals(rows: dict, ok: dict, band: int) -> list[tuple[str, str, bool]]:
@@ -246,10 +268,10 @@ def run(world: str = "office", *, quick: bool = False, seed: int = 2024) -> list
     # Warm up the numba kernels (compilation is not what is measured).
     a = scene.references[0]
     w_ref, w_cur = scene.scan(a, rng), scene.scan(a @ Pose2D(0.05, 0.0, 0.02), rng)
-    plicp(w_ref, w_cur)
-    icp(w_ref, w_cur)
+    for fn, params in (*OURS.values(), *BEFORE.values()):
+        fn(w_ref, w_cur, None, params)
     rows = accuracy_block(scene, trials, repeats, rng)
-    ok, failures = band_block(scene, band, rng)
+    ok, failures, band_status = band_block(scene, band, rng)
     peer_t = statistics.median(rows["peer ICP (brute force)"]["t"])
     print(f"scan matching in {world!r}: simulated {BEAMS}-beam full-circle scans, "
           f"{SIGMA * 100:.0f} cm Gaussian range noise, {len(scene.references)} reference poses "
@@ -266,7 +288,9 @@ def run(world: str = "office", *, quick: bool = False, seed: int = 2024) -> list
     weak = np.array(rows["PL-ICP"]["weak"])
     print(f"by place: {int(weak.sum())} references with a weak geometry (inverse condition < "
           f"{WEAK}, the corridor), {int((~weak).sum())} well conditioned (rooms)")
-    for name in ("PL-ICP", "ICP"):
+    for name in rows:
+        if name.startswith("peer"):
+            continue
         r = rows[name]
         for label, sel in (("weak", weak), ("well conditioned", ~weak)):
             if not np.any(sel):
@@ -274,14 +298,17 @@ def run(world: str = "office", *, quick: bool = False, seed: int = 2024) -> list
             pick = [v for v, k in zip(r["xy"], sel, strict=True) if k]
             pick_th = [v for v, k in zip(r["th"], sel, strict=True) if k]
             pick_it = [v for v, k in zip(r["it"], sel, strict=True) if k]
-            print(f"  {name + ', ' + label:<30}{1e3 * statistics.median(pick):8.2f}"
+            print(f"  {name + ', ' + label:<34}{1e3 * statistics.median(pick):8.2f}"
                   f"{math.degrees(statistics.median(pick_th)):9.4f}"
                   f"{statistics.median(pick_it):7.1f}")
-    statuses = {s: rows["PL-ICP"]["status"].count(s) for s in set(rows["PL-ICP"]["status"])}
-    print(f"PL-ICP statuses: {statuses}")
+    for name in OURS:
+        st = rows[name]["status"]
+        print(f"{name} statuses: { {s: st.count(s) for s in sorted(set(st))} }, "
+              f"{rows[name]['restarts']} of {len(st)} matches restarted (CSM rule)")
     print(f"\n1 m / 30 deg band, {band} random motions: converged (< 20 mm and < 0.5 deg)")
     for name, n in ok.items():
-        print(f"{name:<24}{n:>3} / {band}")
+        st = band_status.get(name)
+        print(f"{name:<24}{n:>3} / {band}" + (f"   statuses {st}" if st else ""))
     for name, a, m, e_xy, e_th, status, weak in failures:
         print(f"  {name} missed: reference ({a.x:.2f}, {a.y:.2f}, {math.degrees(a.theta):.0f}"
               f" deg){' (weak)' if weak else ''}, motion ({m.x:.2f}, {m.y:.2f}, "

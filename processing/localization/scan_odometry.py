@@ -118,9 +118,11 @@ class ScanOdometry:
 
     def _prepare(self, scan: Scan):
         p = self.params
+        lines = {"line_window": p.line_window, "line_span": p.line_span} if hasattr(
+            p, "line_window") else {}
         return prepare_scan(scan, breakpoint_angle=p.breakpoint_angle,
                             range_sigma=p.range_sigma, normal_window=p.normal_window,
-                            corner_angle=p.corner_angle)
+                            corner_angle=p.corner_angle, **lines)
 
     def update(self, scan: Scan, odometry_delta: Pose2D) -> Estimate:
         """Match ``scan`` to the previous scan and compose the result onto the pose.

@@ -1,19 +1,23 @@
 """Point-to-point ICP for planar scans.
 
 Besl & McKay, "A method for registration of 3-D shapes", IEEE PAMI 14(2), 1992, in 2D: each
-iteration pairs every current point (moved by the current estimate) with its nearest reference
-point (scipy's ``cKDTree``, built once per reference), drops pairs beyond the distance gate and
-the worst ones by trimming, and solves the least-squares rigid motion in closed form (the 2D
-case of Arun, Huang & Blostein 1987 / Horn 1987: ``theta = atan2(Σ q' × m', Σ q' · m')`` on
-centred pairs). That increment ``delta`` acts on points already moved by the estimate ``T``,
-so it composes on the left, ``T <- delta @ T``. Two speed-ups from the literature: Besl &
-McKay's accelerated update (extrapolating along consistent steps) and a multi-resolution start
-on a subsample of the current points (Jost & Hügli, "A multi-resolution scheme ICP algorithm
-for fast shape registration", 3DPVT 2002). The loop stops when ``delta`` falls below
-epsilon (or when a set of pairs repeats, so the iteration cycles), never on a residual
-computed between index-aligned points. The adaptive distance gate is not allowed to shrink a
-set of pairs that constrains every direction into one that does not (the guard PL-ICP has, see
-`processing.matching.plicp`).
+iteration pairs every current point (moved by the current estimate) with its closest point on
+the reference shape: by default (``ICPParams.segments``) the polyline of the reference scan, a
+line-segment set as Besl & McKay allow, found from the nearest reference sample (scipy's
+``cKDTree``, built once per reference) and its two segments; else that sample itself. It drops
+pairs beyond the distance gate and the worst ones by trimming, and solves the least-squares
+rigid motion in closed form (the 2D case of Arun, Huang & Blostein 1987 / Horn 1987:
+``theta = atan2(Σ q' × m', Σ q' · m')`` on centred pairs). That increment ``delta`` acts on points
+already moved by the estimate ``T``, so it composes on the left, ``T <- delta @ T``. Two
+speed-ups from the literature: Besl & McKay's accelerated update (extrapolating along consistent
+steps) and a multi-resolution start on a subsample of the current points (Jost & Hügli, "A
+multi-resolution scheme ICP algorithm for fast shape registration", 3DPVT 2002). The loop stops
+when ``delta`` falls below epsilon (or when a set of pairs repeats, so the iteration cycles),
+never on a residual computed between index-aligned points. The adaptive distance gate is not
+allowed to shrink a set of pairs that constrains every direction into one that does not (the
+guard PL-ICP has, see `processing.matching.plicp`). A converged match that moved farther from
+the guess than ``restart_moved``, or came out ``degenerate``, restarts from perturbed starts and
+the best solution is kept (CSM's restart rule, `processing.matching.restart`).
 """
 
 from __future__ import annotations
@@ -28,8 +32,11 @@ from processing.matching.covariance import point_to_line_unchecked
 from processing.matching.finish import failure, finish
 from processing.matching.params import ICPParams
 from processing.matching.prepared import PreparedScan, as_guess, prepare_scan, readings
+from processing.matching.restart import best_restart, needs_restart
 from processing.matching.result import MatchResult
+from processing.matching.search import nearest_by_bearing
 from processing.matching.steps import (
+    closest_on_polyline,
     cuts_constraints,
     inverse_condition,
     line_pairs,
@@ -191,7 +198,7 @@ def icp(reference, current, guess=None, params: ICPParams | None = None) -> Matc
     >>> truth = Pose2D(0.02, -0.01, 0.01)
     >>> cur = truth.inverse().transform(world)
     >>> res = icp(world, cur)
-    >>> res.status, res.pose.is_close(truth, atol=1e-6)
+    >>> res.status, res.pose.is_close(truth, atol=1e-4)  # epsilon: 0.1 mm, 1e-5 rad
     ('converged', True)
     """
     params = ICPParams() if params is None else params
@@ -208,6 +215,17 @@ def icp(reference, current, guess=None, params: ICPParams | None = None) -> Matc
         return failure(guess, params, 0, 0,
                        f"too few valid points: reference {len(ref)}, current {cur_r.size}, "
                        f"need {need}")
+    first = _iterate(ref, cur_pts, cur_r, cur_a, guess, params)
+    if not needs_restart(first, guess, params):
+        return first
+    return best_restart(first, guess,
+                        lambda start: _iterate(ref, cur_pts, cur_r, cur_a, start, params),
+                        ref, cur_pts, params, params.restart_truncation)
+
+
+def _iterate(ref: PreparedScan, cur_pts, cur_r, cur_a, guess: Pose2D, params) -> MatchResult:
+    """One run of the iteration from ``guess`` (the matcher without restarts)."""
+    need = params.min_correspondences
     x = (guess.x, guess.y, guess.theta)
     gate = params.max_correspondence_distance
     converged = False
@@ -223,33 +241,49 @@ def icp(reference, current, guess=None, params: ICPParams | None = None) -> Matc
     seen: set[int] = set()
     def pairs(pts, x, gate):
         q = transform(pts, *x)
-        d, j = ref.tree.query(q, distance_upper_bound=gate)
+        # Exact nearest samples: in beam order with Censi's early termination when the
+        # bearings allow (`processing.matching.search`), else the k-d tree.
+        if ref.ordered:
+            d, j = nearest_by_bearing(q, ref.points, ref.angles, gate)
+        else:
+            d, j = ref.tree.query(q, distance_upper_bound=gate)
+        if params.segments:
+            foot, d = closest_on_polyline(q, ref.points, ref.joined, ref.wrap, j)
+        else:
+            foot = None
         idx = select(d, np.isfinite(d), params.trim_fraction)
         ic = inverse_condition(q, ref.normals, idx, j[idx], x, ref.rms_range)
-        return q, d, j, idx, ic
+        return q, d, j, idx, ic, foot
+
+    def step(q, j, idx, foot):
+        if foot is None:
+            return _rigid_step(q, ref.points, idx, j[idx])
+        return _rigid_step(q, foot, idx, idx)
 
     thr = params.degeneracy_threshold
     last_gate, last_ic = gate, 0.0
     for it in range(1, params.max_iterations + 1):
-        q, d, j, idx, ic = pairs(pts, x, gate)
+        q, d, j, idx, ic, foot = pairs(pts, x, gate)
         if gate < last_gate and cuts_constraints(last_ic, ic, thr):
             # As in PL-ICP: the adaptive gate may not cut the only pairs that pin a
             # direction down; keep the previous gate.
             gate = last_gate
-            q, d, j, idx, ic = pairs(pts, x, gate)
+            q, d, j, idx, ic, foot = pairs(pts, x, gate)
         last_gate, last_ic = gate, ic
         if idx.size < need:
             return failure(guess, params, it, idx.size,
                            f"{idx.size} correspondences within {gate:.3g} m, need {need}")
-        dx, dy, dth, mse = _rigid_step(q, ref.points, idx, j[idx])
+        dx, dy, dth, mse = step(q, j, idx, foot)
         x = compose((dx, dy, dth), x)
         gate = next_gate(d, idx, params)
         tol = _COARSE_TOLERANCE if level else 1.0
         settled = (math.hypot(dx, dy) < tol * params.epsilon_xy
                    and abs(dth) < tol * params.epsilon_theta)
-        # A repeated set of pairs means the iteration cycles (as CSM detects for PL-ICP).
+        # A repeated set of pairs means the iteration cycles (as CSM detects for PL-ICP). Not
+        # so with closest points on segments: the same nearest samples give other feet when
+        # the points move, and the iteration goes on converging.
         key = hash((idx.tobytes(), j[idx].tobytes()))
-        settled = settled or key in seen
+        settled = settled or (foot is None and key in seen)
         if settled and level == 0:
             converged = True
             break
@@ -268,9 +302,9 @@ def icp(reference, current, guess=None, params: ICPParams | None = None) -> Matc
                 states = [x]
                 mses = []
     # Correspondences at the final pose for residual, covariance and observability.
-    q, d, j, idx, ic = pairs(cur_pts, x, gate)
+    q, d, j, idx, ic, _ = pairs(cur_pts, x, gate)
     if gate < last_gate and cuts_constraints(last_ic, ic, thr):
-        q, d, j, idx, ic = pairs(cur_pts, x, last_gate)
+        q, d, j, idx, ic, _ = pairs(cur_pts, x, last_gate)
     if idx.size < need:
         return failure(guess, params, it, idx.size,
                        f"{idx.size} correspondences at the final pose, need {need}")

@@ -1,14 +1,18 @@
 """Point-to-line ICP (PL-ICP) for planar scans.
 
 A. Censi, "An ICP variant using a point-to-line metric", ICRA 2008. The reference scan is read
-as the polyline through its points in beam order. Each iteration moves the current points by
-the estimate ``q_k``; for every point the nearest reference point ``j1`` and, of its two
-beam-order neighbours on the same surface, the one nearer to the point, ``j2``, give a segment
-with normal ``n``. ``j1`` comes from an exact search in beam order with Censi's early
-termination (`processing.matching.search`, about five times faster than scipy's ``cKDTree``,
-which is the fallback for point arrays out of bearing order). Segments across breakpoints and
-corners are not used (`prepare_scan`), and a point whose nearest reference point ends a
-surface at a corner gets no pair. The next estimate minimises the point-to-line error
+as the polyline through its points in beam order. Each iteration moves the current points by the
+estimate ``q_k``; for every point the nearest reference point ``j1`` and, of its two beam-order
+neighbours on the same surface, the one nearer to the point, ``j2``, give a segment with normal
+``n``. By default (``PLICPParams.line_fit``) the pair's line is not that two-point segment but
+the least-squares line through ``j1``'s neighbourhood on the same surface (the fitted normals of
+point-to-plane ICP, Chen & Medioni 1992): on a dense scan two neighbours can be closer than a
+few range sigmas, and their segment's normal is then noise. ``j1`` comes from an exact search in
+beam order with Censi's early termination (`processing.matching.search`, about five times faster
+than scipy's ``cKDTree``, which is the fallback for point arrays out of bearing order). Segments
+across breakpoints and corners are not used (`prepare_scan`), and a point whose nearest
+reference point ends a surface at a corner gets no pair. The next estimate minimises the
+point-to-line error
 
     J(q) = Σ_i (n_iᵀ (R(θ) p_i + t - p_j1))²
 
@@ -27,7 +31,11 @@ the ``degenerate`` status; `processing.matching.steps.cuts_constraints`); the pr
 kept instead. In a corridor with doors, the few pairs on door frames and room walls are the
 only ones that fix the position along it, and they are the farthest from their matches while
 the estimate is still off along the corridor: cutting them stalled the iteration there, and
-the match came back "degenerate" at a wrong pose. Covariance: `processing.matching.covariance`.
+the match came back "degenerate" at a wrong pose. A converged match that moved farther from
+the guess than ``restart_moved`` restarts from perturbed starts, and the best is kept (CSM's
+restart rule, `processing.matching.restart`). Covariance: `processing.matching.covariance`
+(Censi's closed form for the two-point segments, also used with fitted lines, where it is
+slightly conservative: the fitted line is less noisy than the segment it stands for).
 """
 
 from __future__ import annotations
@@ -40,10 +48,12 @@ from processing.matching.covariance import point_to_line_unchecked
 from processing.matching.finish import failure, finish
 from processing.matching.params import PLICPParams
 from processing.matching.prepared import PreparedScan, as_guess, prepare_scan, readings
+from processing.matching.restart import best_restart, needs_restart
 from processing.matching.result import MatchResult
 from processing.matching.search import nearest_by_bearing
 from processing.matching.steps import (
     cuts_constraints,
+    fitted_line_pairs,
     inverse_condition,
     line_pairs,
     line_step,
@@ -157,6 +167,7 @@ def plicp(reference, current, guess=None, params: PLICPParams | None = None) -> 
     ref = reference if isinstance(reference, PreparedScan) else prepare_scan(
         reference, breakpoint_angle=params.breakpoint_angle, range_sigma=params.range_sigma,
         normal_window=params.normal_window, corner_angle=params.corner_angle,
+        line_window=params.line_window, line_span=params.line_span,
     )
     cur_pts, cur_r, cur_a, _ = readings(current, "current")
     need = params.min_correspondences
@@ -164,16 +175,30 @@ def plicp(reference, current, guess=None, params: PLICPParams | None = None) -> 
         return failure(guess, params, 0, 0,
                        f"too few valid points: reference {len(ref)}, current {cur_r.size}, "
                        f"need {need}")
+    first = _iterate(ref, cur_pts, cur_r, cur_a, guess, params)
+    if not needs_restart(first, guess, params):
+        return first
+    return best_restart(first, guess,
+                        lambda start: _iterate(ref, cur_pts, cur_r, cur_a, start, params),
+                        ref, cur_pts, params, params.restart_truncation)
+
+
+def _iterate(ref: PreparedScan, cur_pts, cur_r, cur_a, guess: Pose2D, params) -> MatchResult:
+    """One run of the iteration from ``guess`` (the matcher without restarts)."""
+    need = params.min_correspondences
     x = (guess.x, guess.y, guess.theta)
 
     def pairs(x, gate):
         q = transform(cur_pts, *x)
         d, j1 = _nearest(ref, q, gate)
         j2, err, nrm = line_pairs(q, ref.points, ref.joined, ref.corner, ref.wrap, j1)
+        if params.line_fit:
+            err, nrm = fitted_line_pairs(q, j1, j2, err, nrm, ref.line_normals, ref.line_feet)
         idx = select(np.abs(err), j2 >= 0, params.trim_fraction)
         ic = inverse_condition(q, ref.normals, idx, j1[idx], x, ref.rms_range)
         return q, d, j1, j2, err, nrm, idx, ic
 
+    targets = ref.line_feet if params.line_fit else ref.points
     thr = params.degeneracy_threshold
     gate = params.max_correspondence_distance
     last_gate, last_ic = gate, 0.0
@@ -194,7 +219,7 @@ def plicp(reference, current, guess=None, params: PLICPParams | None = None) -> 
             return failure(guess, params, it, idx.size,
                            f"{idx.size} point-to-line correspondences within {gate:.3g} m, "
                            f"need {need}")
-        tx, ty, th, ok = line_step(cur_pts, ref.points, nrm, idx, j1[idx])
+        tx, ty, th, ok = line_step(cur_pts, targets, nrm, idx, j1[idx])
         if not ok:
             return failure(guess, params, it, idx.size, "the point-to-line solve failed")
         gate = next_gate(d, idx, params)

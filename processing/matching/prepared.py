@@ -232,6 +232,72 @@ def _surface_normals(points, surface, local, tol):  # pragma: no cover - numba
     return out
 
 
+@numba.njit(cache=True)
+def _fitted_lines(points, joined, wrap, max_side, min_span):  # pragma: no cover - numba
+    """A least-squares line through each point's neighbourhood on its straight surface.
+
+    Around point ``j`` the window grows one joined neighbour at a time on each side (never
+    across a breakpoint or corner) until its ends are ``min_span`` metres apart or it holds
+    ``max_side`` neighbours on each side. Returns ``(normals, feet)``: the unit normal of the
+    principal-axis line of the window and the foot of ``j`` on that line (``nan`` for points
+    without a joined neighbour).
+    """
+    n = points.shape[0]
+    normals = np.full((n, 2), np.nan)
+    feet = np.full((n, 2), np.nan)
+    for j in range(n):
+        lo = j
+        hi = j
+        cnt = 1
+        for _ in range(max_side):
+            grew = False
+            prev = lo - 1 if lo > 0 else (n - 1 if wrap else -1)
+            if prev >= 0 and prev != hi and joined[prev]:
+                lo = prev
+                cnt += 1
+                grew = True
+            nxt = hi + 1 if hi + 1 < n else (0 if wrap else -1)
+            if nxt >= 0 and nxt != lo and joined[hi]:
+                hi = nxt
+                cnt += 1
+                grew = True
+            dx = points[hi, 0] - points[lo, 0]
+            dy = points[hi, 1] - points[lo, 1]
+            if not grew or dx * dx + dy * dy >= min_span * min_span:
+                break
+        if cnt < 2:
+            continue
+        mx = 0.0
+        my = 0.0
+        i = lo
+        for _ in range(cnt):
+            mx += points[i, 0]
+            my += points[i, 1]
+            i = i + 1 if i + 1 < n else 0
+        mx /= cnt
+        my /= cnt
+        cxx = 0.0
+        cxy = 0.0
+        cyy = 0.0
+        i = lo
+        for _ in range(cnt):
+            dx = points[i, 0] - mx
+            dy = points[i, 1] - my
+            cxx += dx * dx
+            cxy += dx * dy
+            cyy += dy * dy
+            i = i + 1 if i + 1 < n else 0
+        phi = 0.5 * math.atan2(2.0 * cxy, cxx - cyy)
+        nx = -math.sin(phi)
+        ny = math.cos(phi)
+        off = nx * (points[j, 0] - mx) + ny * (points[j, 1] - my)
+        normals[j, 0] = nx
+        normals[j, 1] = ny
+        feet[j, 0] = points[j, 0] - off * nx
+        feet[j, 1] = points[j, 1] - off * ny
+    return normals, feet
+
+
 @dataclass(frozen=True, slots=True, eq=False)
 class PreparedScan:
     """Valid readings of one scan with what the matchers need, all arrays read-only.
@@ -269,6 +335,11 @@ class PreparedScan:
         between them (so ``joined[j]`` is False).
     surface : numpy.ndarray, shape (N,) int64
         Id of the straight surface (maximal run of joined points) each point belongs to.
+    line_normals : numpy.ndarray, shape (N, 2)
+        Unit normal of the least-squares line through each point's neighbourhood on its
+        surface (``line_span``, ``line_window`` of `prepare_scan`); ``nan`` for isolated points.
+    line_feet : numpy.ndarray, shape (N, 2)
+        The foot of each point on that line, metres (``nan`` for isolated points).
     """
 
     points: np.ndarray
@@ -282,6 +353,8 @@ class PreparedScan:
     ordered: bool
     corner: np.ndarray
     surface: np.ndarray
+    line_normals: np.ndarray
+    line_feet: np.ndarray
 
     def __len__(self) -> int:
         return int(self.ranges.size)
@@ -372,6 +445,8 @@ def prepare_scan(
     range_sigma: float = 0.01,
     normal_window: int = 4,
     corner_angle: float = math.radians(30.0),
+    line_window: int = 8,
+    line_span: float = 0.3,
 ) -> PreparedScan:
     """Prepare a scan for matching (valid points, surface breakpoints, normals, k-d tree).
 
@@ -397,6 +472,11 @@ def prepare_scan(
         in direction by more than this, radians in (0, pi/2), and by more than three standard
         deviations of the difference expected from ``range_sigma``. A segment across a corner would
         cut it, which biases point-to-line matching.
+    line_window : int
+        At most this many joined neighbours on each side of a point go into its fitted line
+        (`PreparedScan.line_normals`), >= 1.
+    line_span : float
+        ... and the window stops growing once its ends are this far apart, metres, > 0.
 
     Returns
     -------
@@ -426,6 +506,11 @@ def prepare_scan(
         raise ValueError(f"range_sigma must be >= 0, got {range_sigma}")
     if isinstance(normal_window, bool) or not isinstance(normal_window, int) or normal_window < 1:
         raise ValueError(f"normal_window must be an int >= 1, got {normal_window!r}")
+    if isinstance(line_window, bool) or not isinstance(line_window, int) or line_window < 1:
+        raise ValueError(f"line_window must be an int >= 1, got {line_window!r}")
+    if (isinstance(line_span, bool) or not isinstance(line_span, int | float)
+            or not math.isfinite(line_span) or line_span <= 0.0):
+        raise ValueError(f"line_span must be a finite real number > 0, got {line_span!r}")
     points, ranges, angles, wrap = readings(scan)
     n = ranges.size
     if n:
@@ -456,6 +541,10 @@ def prepare_scan(
             surface[surface == surface[-1]] = 0
     if n:
         normals = _surface_normals(points, surface, normals, 3.0 * float(range_sigma) + 1e-9)
+        line_normals, line_feet = _fitted_lines(points, joined, bool(wrap), int(line_window),
+                                                float(line_span))
+    else:
+        line_normals, line_feet = np.zeros((0, 2)), np.zeros((0, 2))
     return PreparedScan(
         points=_ro(points),
         ranges=_ro(ranges),
@@ -468,6 +557,8 @@ def prepare_scan(
         ordered=ordered,
         corner=_ro(corner),
         surface=_ro(surface),
+        line_normals=_ro(line_normals),
+        line_feet=_ro(line_feet),
     )
 
 

@@ -7,8 +7,8 @@ import math
 import numba
 import numpy as np
 
-__all__ = ["cuts_constraints", "inverse_condition", "line_pairs", "line_step", "next_gate",
-           "select", "transform"]
+__all__ = ["closest_on_polyline", "cuts_constraints", "fitted_line_pairs", "inverse_condition",
+           "line_pairs", "line_step", "next_gate", "select", "transform"]
 
 
 @numba.njit(cache=True)
@@ -297,3 +297,88 @@ def line_step(p, m, nrm, idx, jdx):  # pragma: no cover - numba
     tx = ainv[0, 0] * g0 + ainv[0, 1] * g1
     ty = ainv[1, 0] * g0 + ainv[1, 1] * g1
     return tx, ty, math.atan2(best_s, best_c), ok
+
+
+@numba.njit(cache=True)
+def closest_on_polyline(q, m, joined, wrap, j1):  # pragma: no cover - numba
+    """Closest point of each ``q[i]`` on the reference polyline near its nearest sample.
+
+    Besl & McKay (1992, Sec. III-B) define ICP's closest point on a *set of line segments*,
+    not only on a point set; the reference scan read as a polyline (segments between
+    ``joined`` neighbours, never across breakpoints or corners) is such a set. The closest
+    point lies on one of the (at most two) segments that end at the nearest sample
+    ``j1[i]`` whenever the polyline is convex there, and at the sample itself otherwise; both
+    are tried and the nearer kept. ``j1[i] >= len(m)`` marks a point without a sample.
+
+    Returns ``(foot, dist)``: ``foot`` (K, 2) the closest points (the sample when no segment
+    is nearer; undefined where ``j1[i]`` is out of range) and ``dist`` (K,) their distances
+    (``inf`` where ``j1[i]`` is out of range).
+    """
+    nq = q.shape[0]
+    nm = m.shape[0]
+    foot = np.zeros((nq, 2))
+    dist = np.full(nq, np.inf)
+    for i in range(nq):
+        j = j1[i]
+        if j >= nm:
+            continue
+        bx = m[j, 0]
+        by = m[j, 1]
+        best = (q[i, 0] - bx) ** 2 + (q[i, 1] - by) ** 2
+        fx = bx
+        fy = by
+        prev = j - 1 if j > 0 else (nm - 1 if wrap else -1)
+        nxt = j + 1 if j + 1 < nm else (0 if wrap else -1)
+        for k in range(2):
+            o = prev if k == 0 else nxt
+            if o < 0 or o == j:
+                continue
+            if k == 0 and not joined[prev]:
+                continue
+            if k == 1 and not joined[j]:
+                continue
+            ux = m[o, 0] - bx
+            uy = m[o, 1] - by
+            uu = ux * ux + uy * uy
+            if uu <= 0.0:
+                continue
+            t = ((q[i, 0] - bx) * ux + (q[i, 1] - by) * uy) / uu
+            if t <= 0.0:
+                continue
+            if t > 1.0:
+                t = 1.0
+            px = bx + t * ux
+            py = by + t * uy
+            d2 = (q[i, 0] - px) ** 2 + (q[i, 1] - py) ** 2
+            if d2 < best:
+                best = d2
+                fx = px
+                fy = py
+        foot[i, 0] = fx
+        foot[i, 1] = fy
+        dist[i] = math.sqrt(best)
+    return foot, dist
+
+
+@numba.njit(cache=True)
+def fitted_line_pairs(q, j1, j2, err, nrm, line_normals, line_feet):  # pragma: no cover
+    """Replace each pair's segment ``(j1, j2)`` by the line fitted around ``j1``.
+
+    For every point with a pair (``j2[i] >= 0``) whose reference point has a fitted line
+    (`processing.matching.prepared.PreparedScan.line_normals`), the normal becomes that line's
+    and the error the signed distance of ``q[i]`` to it. Returns new ``(err, nrm)``.
+    """
+    e = err.copy()
+    out = nrm.copy()
+    for i in range(q.shape[0]):
+        if j2[i] < 0:
+            continue
+        j = j1[i]
+        nx = line_normals[j, 0]
+        ny = line_normals[j, 1]
+        if not (math.isfinite(nx) and math.isfinite(ny)):
+            continue
+        out[i, 0] = nx
+        out[i, 1] = ny
+        e[i] = nx * (q[i, 0] - line_feet[j, 0]) + ny * (q[i, 1] - line_feet[j, 1])
+    return e, out

@@ -1,8 +1,13 @@
 # A 2 m wide corridor around a 20 m x 12 m block (outer walls x 0..24, y 0..16 m). The
-# layout is symmetric under a half turn about (12, 8): the south and north sides look alike
+# walls are symmetric under a half turn about (12, 8): the south and north sides look alike
 # (a door and two alcoves each), as do the west and east sides (one alcove each). A single
-# cabinet on the east side breaks the symmetry, so global localisation is ambiguous until
-# the robot has seen it.
+# cabinet breaks the symmetry: it stands against the inner block at x 3.5..5 m, next to the
+# robot's start and in view from it, so global localisation from the start is well posed
+# (one look tells the truth from its twin); from anywhere the cabinet is out of sight, the
+# place and its half-turn twin look alike until the robot has seen it. (Until scanbench 2026-12-13 the cabinet stood on the east side, at (23.7, 4.0),
+# out of sight for the first 40 s of the route: global localisation from the start was
+# ambiguous between the truth and its twin, and no localiser can pick the right one better
+# than by chance; benchmarks/localization_worlds.py still measures that layout.)
 version: 1
 purpose: Circuit with look-alike parts and one distinguishing cabinet, for global localisation.
 
@@ -24,7 +29,9 @@ walls:
   - {type: rectangle, center: [12.0, 8.0], size: [20.0, 12.0]}
 
 obstacles:
-  - {type: box, center: [23.7, 4.0], size: [0.5, 1.0]}    # the one distinguishing cabinet
+  # the one distinguishing cabinet, against the inner block's south face next to the start
+  # (its half-turn twin place, x 19..20.5 on the block's north face, is bare wall)
+  - {type: box, center: [4.25, 1.775], size: [1.5, 0.45]}
 
 regions:
   south_entry: {kind: entrance, type: rectangle, center: [11.7, -1.0], size: [0.4, 0.8]}

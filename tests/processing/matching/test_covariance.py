@@ -34,7 +34,8 @@ def _pl_setup(seed=3):
     truth = Pose2D(0.2, -0.1, 0.15)
     ref = prepare_scan(make_scan(_SEG, Pose2D(), rng, sigma=0.01))
     cur = make_scan(_SEG, truth, rng, sigma=0.01)
-    res = plicp(ref, cur, truth)
+    # Censi's cost: the segment through j1 and j2 (not the fitted lines of `line_fit`).
+    res = plicp(ref, cur, truth, PLICPParams(line_fit=False))
     x = res.pose.as_array()
     cr, ca = cur.ranges[cur.valid], cur.angles[cur.valid]
     q = transform(cur.points(), *x)

@@ -52,3 +52,42 @@ def test_infinite_gate_allowed_and_ints_become_floats():
 def test_icp_accelerate_flag_is_a_bool():
     with pytest.raises(TypeError, match="accelerate must be a bool"):
         ICPParams(accelerate=1)
+
+
+@pytest.mark.parametrize("cls", [ICPParams, PLICPParams])
+@pytest.mark.parametrize(
+    ("kwargs", "exc", "match"),
+    [
+        ({"restart": 1}, TypeError, "restart must be a bool"),
+        ({"restart_degenerate": None}, TypeError, "restart_degenerate must be a bool"),
+        ({"restart_moved": 0.0}, ValueError, "restart_moved must be in"),
+        ({"restart_sigmas": -1.0}, ValueError, "restart_sigmas must be in"),
+        ({"restart_translation": math.inf}, ValueError, "restart_translation must be finite"),
+        ({"restart_rotation": 4.0}, ValueError, "restart_rotation must be in"),
+        ({"restart_truncation": 0.0}, ValueError, "restart_truncation must be in"),
+    ],
+)
+def test_restart_validation(cls, kwargs, exc, match):
+    with pytest.raises(exc, match=match):
+        cls(**kwargs)
+
+
+def test_restart_defaults():
+    for p in (ICPParams(), PLICPParams()):
+        assert p.restart and p.restart_moved == 1.0 and math.isinf(p.restart_sigmas)
+        assert (p.restart_translation, p.restart_rotation) == (1.0, 0.1)  # CSM's dt, dtheta
+    assert ICPParams().restart_degenerate and not PLICPParams().restart_degenerate
+
+
+@pytest.mark.parametrize(
+    ("cls", "kwargs", "exc", "match"),
+    [
+        (ICPParams, {"segments": "yes"}, TypeError, "segments must be a bool"),
+        (PLICPParams, {"line_fit": 0}, TypeError, "line_fit must be a bool"),
+        (PLICPParams, {"line_window": 0}, ValueError, "line_window must be >= 1"),
+        (PLICPParams, {"line_span": 0.0}, ValueError, "line_span must be in"),
+    ],
+)
+def test_matcher_specific_validation(cls, kwargs, exc, match):
+    with pytest.raises(exc, match=match):
+        cls(**kwargs)
