@@ -32,8 +32,10 @@ from processing.geometry import build_segment_index, cast_scan
 from processing.metrics import MotAccumulator, evaluate_mot, position_distances
 from processing.people import (
     BackgroundParams,
+    LegParams,
     PipelineParams,
     StationaryPipeline,
+    TrackerParams,
     cluster_scan,
     detect_legs,
     pair_legs,
@@ -91,10 +93,21 @@ def scene(n_scans: int, seed: int = 0):
     return scans, truth
 
 
-def time_pipeline(scans, truth, repeats: int):
+#: The options of ``sim.score_tracking.TRACKING_PARAMS`` that cost time (leg-level
+#: association, neighbouring-beam background test, shadow points, one-point legs).
+LEG_TRACKING = PipelineParams(
+    background=BackgroundParams(train_scans=30, edge_beams=1, min_return_fraction=0.03),
+    legs=LegParams(min_points=1, count_factor=4.0), tracker=TrackerParams(spawn_min_points=2),
+    leg_association=True, drop_shadows=True,
+)  # fmt: skip
+
+
+def time_pipeline(scans, truth, repeats: int, params: PipelineParams | None = None):
     rates, outs = [], None
+    params = PipelineParams(background=BackgroundParams(train_scans=30)) if params is None \
+        else params
     for _ in range(repeats):
-        pipe = StationaryPipeline(PipelineParams(background=BackgroundParams(train_scans=30)))
+        pipe = StationaryPipeline(params)
         for s in scans[:30]:
             pipe.update(s)
         t0 = time.perf_counter()
@@ -179,6 +192,7 @@ def main(argv=None) -> int:
     scans, truth = scene(n_scans)
     time_pipeline(scans[:60], truth[:30], 1)  # warm the numba kernels
     rate, outs = time_pipeline(scans, truth, repeats)
+    rate_legs, outs_legs = time_pipeline(scans, truth, repeats, LEG_TRACKING)
     stages = time_stages(scans, repeats)
     frames = mot_frames(outs, truth)
     m = evaluate_mot(frames)
@@ -186,6 +200,10 @@ def main(argv=None) -> int:
           f"(median of {repeats} runs)")  # fmt: skip
     print(f"  scanbench StationaryPipeline.update: {rate:8.0f} scans/s "
           f"({1e3 / rate:.2f} ms/scan; goal >= 200 scans/s)")  # fmt: skip
+    m_legs = evaluate_mot(mot_frames(outs_legs, truth))
+    print(f"  the same with leg-level association (hall options): {rate_legs:8.0f} scans/s "
+          f"({1e3 / rate_legs:.2f} ms/scan; MOTA {m_legs.mota:.3f}, MOTP {m_legs.motp:.3f} m, "
+          f"ID switches {m_legs.num_switches})")  # fmt: skip
     print("  peer: none (no planar-laser leg detector / people tracker on PyPI)")
     print("  per stage, ms/scan: " + ", ".join(f"{k} {v:.3f}" for k, v in stages.items()))
     print(f"  tracking quality: MOTA {m.mota:.3f}, MOTP {m.motp:.3f} m, "

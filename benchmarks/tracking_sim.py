@@ -128,7 +128,7 @@ def hall_job(job: dict) -> dict:
         duration=job["duration"], seed=job["seed"], sensor=sensor, noise=noise,
         crowd=hall_crowd(job.get("people", 10)), stationary=not job.get("moving", False),
     )  # fmt: skip
-    params = rate_params(TRACKING_PARAMS, lidar.scan_rate)
+    params = rate_params(job.get("params", TRACKING_PARAMS), lidar.scan_rate)
     rep = score_scenario(scenario, params=params)
     out = {"job": job, "occlusion": dict(rep.occlusion), "frames": rep.n_frames}
     for name, m in rep.mot.items():

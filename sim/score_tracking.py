@@ -124,6 +124,7 @@ from processing.metrics import (
 )
 from processing.people import (
     BackgroundParams,
+    LegParams,
     MapStaticMask,
     PairingParams,
     PipelineOutput,
@@ -148,6 +149,7 @@ __all__ = [
     "OCCLUDED",
     "OUT_OF_VIEW",
     "TRACKING_PARAMS",
+    "TRACKING_PARAMS_PAIRED",
     "TRACKING_SCENARIO",
     "TRACKING_SENSOR",
     "VISIBLE",
@@ -213,26 +215,58 @@ TRACKING_SCENARIO = Scenario(
 
 
 #: The pipeline's parameters for `TRACKING_SCENARIO` (tuned on simulated hall runs, seeds 1-3,
-#: with the sensor in the north-west corner; re-checked from the pillar, seeds 1-2, 5 minutes:
-#: changing the acceleration noise x0.3 or x3, the coasting to 1-1.5 s, the spawn distance to
-#: 0.5 or 1.0 m, or the gate to 99.9 % moves MOTA by at most 0.03 and never for both seeds;
-#: the rest are the library defaults):
+#: with the sensor in the north-west corner; re-checked from the pillar, seeds 0-1, 90 s, with
+#: ``benchmarks/tracking_errors.py`` classifying every identity switch, false positive and
+#: miss; the rest are the library defaults):
 #:
 #: * background: 150 training scans (10 s at 15 Hz, so that people walking through at the
 #:   start do not enter the robust histogram's mode); a candidate is adopted when seen in
-#:   at least 10 % of the scans of its 10 s (the glass facade and the fabric benches at
-#:   14-17 m return in only 25-35 % of the scans: unadopted, their flicker is foreground and
-#:   spawns false legs; a longer adoption time keeps people who stand still foreground
-#:   longer but lets the flicker through longer, a wash for the TiM571 and worse for the
-#:   UTM-30LX, which sees more of the facade);
+#:   at least 10 % of the scans of its 10 s; a beam whose training returns hold 3 % of its
+#:   readings in one mode keeps that surface as background even when "no return" is more
+#:   frequent (the glass facade returns in only 3-10 % of the scans from the pillar: as
+#:   "no return" background each of its returns was a foreground point, a one-beam "leg"
+#:   10-11 m away, and the largest source of false tracks); a reading is foreground only
+#:   when shorter than the background of its neighbouring beams too (``edge_beams=1``: the
+#:   0.5 degree footprint makes mixed pixels at the depth edges of pillars and the desk);
+#: * foreground: lone mixed pixels behind a nearer neighbouring reading are dropped
+#:   (``drop_shadows``: the edge beams of a leg return ranges between the leg and the wall
+#:   behind it, which made one-point "legs" trailing people);
+#: * legs: one point is enough, and the point count may be a factor 4 off the expected one
+#:   (the mixed pixels take a leg's edge beams: from 6 to 11 m most legs have a single clean
+#:   beam, and people there were missed and their tracks died); only legs of at least two
+#:   points may start tracks (``spawn_min_points``), one-point legs only feed tracks;
 #: * pairing: legs up to 0.9 m apart form one person (the simulated gait puts the feet up to
 #:   a step length apart, 0.5-1.0 m; 95 % of leg separations are under 0.84 m);
-#: * tracker: no new track within 0.7 m of a track (a single leg is up to half a step from
-#:   its person), position noise 0.12 m for two legs (their midpoint swings about 0.1 m
-#:   about the body centre over a step) and 0.3 m for one, acceleration noise 0.3 m^2/s^3
-#:   (smooths over the step cycle), 4 of 6 scans to confirm, deleted beyond 0.6 m position
-#:   sigma.
+#: * tracker: legs are associated to the tracks leg by leg (``leg_association``, joint
+#:   assignment with two leg slots per track; leftover legs are paired into new tracks), so
+#:   two people walking close together keep their own legs; a leg's spread about its
+#:   person's centre 0.3 m along the walking direction and 0.22 m across (half a step; the
+#:   hip spacing plus the turning and side-stepping of a crowd: 0.12 m across made more
+#:   switches, 0.3 m more false positives); no new track within 0.7 m of a
+#:   track (a single leg is up to half a step from its person), position noise 0.12 m for
+#:   two legs (their midpoint swings about 0.1 m about the body centre over a step) and
+#:   0.3 m for one, acceleration noise 0.3 m^2/s^3 (smooths over the step cycle), 4 of 6
+#:   scans to confirm, deleted beyond 0.6 m position sigma. Coasting longer (1.3-2 s, or
+#:   1.0 m position sigma) removed a few deaths but added more false positives than it saved;
+#:   instead a track confirmed within the gate of a track deleted up to 3 s before takes its
+#:   id (``relink_time``: a track that died during an occlusion and was born again was the
+#:   largest class of identity switches).
 TRACKING_PARAMS = PipelineParams(
+    background=BackgroundParams(train_scans=150, adopt_fraction=0.1, min_return_fraction=0.03,
+                                edge_beams=1),
+    legs=LegParams(min_points=1, count_factor=4.0),
+    pairing=PairingParams(max_pair_distance=0.9),
+    tracker=TrackerParams(accel_noise=0.3, measurement_sigma=0.12, single_leg_sigma=0.3,
+                          spawn_min_distance=0.7, confirm_hits=4, confirm_window=6,
+                          max_position_sigma=0.6, spawn_min_points=2, relink_time=3.0,
+                          leg_offset_along=0.3, leg_offset_across=0.22),
+    leg_association=True,
+    drop_shadows=True,
+)  # fmt: skip
+
+#: `TRACKING_PARAMS` before the error analysis of ``benchmarks/tracking_errors.py`` (person
+#: detections tracked as paired, every beam on its own, two points per leg): kept to compare.
+TRACKING_PARAMS_PAIRED = PipelineParams(
     background=BackgroundParams(train_scans=150, adopt_fraction=0.1),
     pairing=PairingParams(max_pair_distance=0.9),
     tracker=TrackerParams(accel_noise=0.3, measurement_sigma=0.12, single_leg_sigma=0.3,

@@ -63,6 +63,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.ndimage import minimum_filter1d
 
 from processing.people._checks import (
     check_int,
@@ -115,6 +116,18 @@ class BackgroundParams:
     removal_fraction : float
         The same for a candidate behind the background (something was taken away), in
         (0, 1]; higher, since a surface that is seen only part of the time is still there.
+    min_return_fraction : float
+        For the robust fit, in (0, 1]: a beam whose mode window holds at least this fraction
+        of its training readings has that surface as background even when "no return" is
+        more frequent (a glass facade or dark fabric at the range limit that returns in a
+        third of the scans: its returns are background, not foreground flicker; 1: the
+        more frequent wins).
+    edge_beams : int
+        Mixed pixels at depth edges, >= 0: a reading is foreground only when it is shorter
+        than the foreground threshold of its own beam *and* of the ``edge_beams`` beams on
+        either side. A beam's footprint next to a depth edge of the background (a pillar,
+        a desk front) returns ranges anywhere between the two surfaces; those readings are
+        then background, not flickering leg-sized clutter (0: each beam on its own).
 
     Examples
     --------
@@ -138,6 +151,8 @@ class BackgroundParams:
     adopt_tolerance: float = 0.05
     adopt_fraction: float = 0.5
     removal_fraction: float = 0.9
+    edge_beams: int = 0
+    min_return_fraction: float = 1.0
 
     def __post_init__(self) -> None:
         if self.method not in _METHODS:
@@ -154,6 +169,9 @@ class BackgroundParams:
             object.__setattr__(self, name, check_range(getattr(self, name), name, 0.0, 1.0))
         t = check_nonnegative(self.adopt_time, "adopt_time", allow_inf=True)
         object.__setattr__(self, "adopt_time", t)
+        object.__setattr__(self, "edge_beams", check_int(self.edge_beams, "edge_beams", 0))
+        object.__setattr__(self, "min_return_fraction", check_range(
+            self.min_return_fraction, "min_return_fraction", 0.0, 1.0))  # fmt: skip
 
 
 class BackgroundModel:
@@ -342,7 +360,7 @@ class BackgroundModel:
             safe = np.maximum(wn, 1.0)
             mu = ws / safe
             var = np.maximum(wq / safe - mu * mu, 0.0) * wn / np.maximum(wn - 1.0, 1.0)
-            inf_bg = self._no_return >= wn
+            inf_bg = (self._no_return >= wn) & (wn < p.min_return_fraction * n_total)
         mu = np.where(inf_bg, np.inf, mu)
         sigma = np.where(inf_bg, 0.0, np.sqrt(var))
         self._mu = np.where(known, mu, np.nan)
@@ -393,6 +411,11 @@ class BackgroundModel:
         with np.errstate(invalid="ignore"):
             # mu = inf: band is inf too; inf - inf is nan and compares False, as wanted.
             lower = np.where(np.isinf(self._mu), np.inf, self._mu - band)
+        if p.edge_beams:
+            # Mixed pixels: a beam may return from its neighbours' surfaces.
+            lower = minimum_filter1d(np.where(self._known, lower, np.inf),
+                                     2 * p.edge_beams + 1, mode="nearest")  # fmt: skip
+        with np.errstate(invalid="ignore"):
             shorter = valid & self._known & (r < lower)
             farther = self._known & np.isfinite(self._mu) & (
                 (valid & (r > self._mu + band)) | (r == np.inf)

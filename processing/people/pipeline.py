@@ -9,7 +9,9 @@
 2. **clusters** of the foreground readings (`cluster_scan`, the ``maxdist`` rule);
 3. **legs** among the clusters (`detect_legs`);
 4. **people**: legs paired into person detections (`pair_legs`);
-5. **tracks**: one `PeopleTracker` step at the scan's stamp.
+5. **tracks**: one `PeopleTracker` step at the scan's stamp: on the person detections
+   (`PeopleTracker.update`), or with ``leg_association`` on the legs, each assigned to a
+   track jointly before the leftovers are paired (`PeopleTracker.update_legs`).
 
 Every stage takes the optional sensor pose, so clusters, legs, people and tracks are in the
 pose's parent frame (odometry frame) when one is given, in the sensor frame otherwise.
@@ -26,7 +28,13 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from processing.people._checks import check_pose, check_positive, check_scan, readonly
+from processing.people._checks import (
+    check_bool,
+    check_pose,
+    check_positive,
+    check_scan,
+    readonly,
+)
 from processing.people.background import BackgroundModel, BackgroundParams
 from processing.people.legs import LegDetections, LegParams, detect_legs
 from processing.people.pairing import PairingParams, PersonDetections, pair_legs
@@ -53,6 +61,18 @@ class PipelineParams:
         Leg pairing.
     tracker : TrackerParams
         Tracking.
+    leg_association : bool
+        Associate the legs to the tracks leg by leg (`PeopleTracker.update_legs`; the legs
+        left over are paired into new tracks) instead of tracking the paired person
+        detections (`PeopleTracker.update`). The person detections of the output are the
+        pairing of all legs either way.
+    drop_shadows : bool
+        Drop *shadow points* from the foreground: a reading farther than
+        ``cluster_max_dist`` from both neighbouring readings and behind at least one of
+        them (a neighbour nearer by more than ``cluster_max_dist``). It is the mixed pixel
+        at the edge of something in front, a lone point somewhere between that and what is
+        behind it, which would make a one-point "leg" trailing a person (the veiling effect;
+        cf. the shadow filter of ROS ``laser_filters``).
 
     Examples
     --------
@@ -65,6 +85,8 @@ class PipelineParams:
     legs: LegParams = field(default_factory=LegParams)
     pairing: PairingParams = field(default_factory=PairingParams)
     tracker: TrackerParams = field(default_factory=TrackerParams)
+    leg_association: bool = False
+    drop_shadows: bool = False
 
     def __post_init__(self) -> None:
         for name, cls in (("background", BackgroundParams), ("legs", LegParams),
@@ -74,6 +96,10 @@ class PipelineParams:
                 raise TypeError(f"{name} must be a {cls.__name__}, got {type(v).__name__}")
         object.__setattr__(self, "cluster_max_dist",
                            check_positive(self.cluster_max_dist, "cluster_max_dist"))  # fmt: skip
+        object.__setattr__(self, "leg_association",
+                           check_bool(self.leg_association, "leg_association"))  # fmt: skip
+        object.__setattr__(self, "drop_shadows",
+                           check_bool(self.drop_shadows, "drop_shadows"))  # fmt: skip
 
 
 @dataclass(frozen=True, slots=True, eq=False)
@@ -215,11 +241,17 @@ class StationaryPipeline:
                     f"{static.dtype} {static.shape}"
                 )
             fg = scan.valid & ~static
-        fg = readonly(np.asarray(fg, dtype=bool))
+        fg = np.asarray(fg, dtype=bool)
+        if p.drop_shadows:
+            fg = fg & ~_shadow_points(scan, p.cluster_max_dist)
+        fg = readonly(fg)
         clusters = cluster_scan(scan, fg, p.cluster_max_dist, pose=pose)
         legs = detect_legs(clusters, p.legs)
         people = pair_legs(legs, p.pairing)
-        tracks = tuple(self._tracker.update(people, scan.stamp))
+        if p.leg_association:
+            tracks = tuple(self._tracker.update_legs(legs, scan.stamp, p.pairing))
+        else:
+            tracks = tuple(self._tracker.update(people, scan.stamp))
         return PipelineOutput(scan.stamp, True, fg, clusters, legs, people, tracks)
 
     def _empty(self, scan: Scan, pose: Pose2D) -> PipelineOutput:
@@ -229,3 +261,18 @@ class StationaryPipeline:
             scan.stamp, False, fg, clusters, LegDetections.empty(),
             PersonDetections.from_positions(np.empty((0, 2))), (),
         )  # fmt: skip
+
+
+def _shadow_points(scan: Scan, gap: float) -> np.ndarray:
+    """Lone readings behind a neighbouring reading (see ``PipelineParams.drop_shadows``)."""
+    r = np.where(scan.valid, scan.ranges, np.inf)
+    n = r.size
+    out = np.zeros(n, dtype=bool)
+    if n < 2:
+        return out
+    left = np.concatenate(([np.inf], r[:-1]))
+    right = np.concatenate((r[1:], [np.inf]))
+    with np.errstate(invalid="ignore"):
+        lone = (np.abs(left - r) > gap) & (np.abs(right - r) > gap)
+        behind = (left < r - gap) | (right < r - gap)
+    return lone & behind & np.isfinite(r)

@@ -26,7 +26,10 @@ Per frame (`PeopleTracker.update`):
    without a detection, or when the standard deviation of its position along its worst axis
    exceeds ``max_position_sigma``;
 7. detections left over start new (tentative) tracks, unless they lie within
-   ``spawn_min_distance`` of an existing track.
+   ``spawn_min_distance`` of an existing track;
+8. **relinking** (with ``relink_time > 0``): a track confirmed in this frame that lies
+   within the gate of a recently deleted confirmed track's prediction takes that track's id
+   (the person was lost for a moment, not replaced).
 
 Tracks and detections are in one frame: the sensor frame for a stationary laser, an
 odometry frame for a moving one (detections made with the sensor pose).
@@ -50,12 +53,14 @@ from scipy.optimize import linear_sum_assignment
 from processing.people._checks import (
     check_int,
     check_nonnegative,
+    check_points,
     check_positive,
     check_range,
     check_stamp,
     readonly,
 )
-from processing.people.pairing import PersonDetections
+from processing.people.legs import LegDetections
+from processing.people.pairing import PairingParams, PersonDetections, pair_legs
 
 __all__ = ["PeopleTracker", "Track", "TrackerParams"]
 
@@ -91,6 +96,22 @@ class TrackerParams:
         Random-walk speed of a leg relative to its person, m/s, > 0.
     max_leg_sigma : float
         A leg sub-state whose standard deviation exceeds this is forgotten, metres.
+    leg_offset_along : float
+        Standard deviation of a leg's offset from its person's centre along the walking
+        direction (half a step), metres, > 0; used by `PeopleTracker.update_legs`.
+    leg_offset_across : float
+        The same across the walking direction (half the hip spacing), metres, > 0.
+    walking_speed : float
+        Speed above which the offset is oriented by the track's velocity, m/s, > 0 (slower
+        tracks use ``leg_offset_along`` in every direction).
+    relink_time : float
+        A newly confirmed track that continues a confirmed track deleted at most this long
+        ago (within the gate of its prediction) takes the deleted track's id, seconds, >= 0
+        (0: never; see `PeopleTracker` step 8).
+    spawn_min_points : int
+        In `PeopleTracker.update_legs`, only legs of at least this many points may start
+        new tracks (>= 1); legs of fewer points only update tracks (a leg seen by a single
+        beam is weak evidence: clutter, flicker and outliers look the same).
 
     Examples
     --------
@@ -115,10 +136,16 @@ class TrackerParams:
     leg_sigma: float = 0.03
     leg_speed_sigma: float = 1.0
     max_leg_sigma: float = 0.5
+    leg_offset_along: float = 0.25
+    leg_offset_across: float = 0.12
+    walking_speed: float = 0.3
+    spawn_min_points: int = 1
+    relink_time: float = 0.0
 
     def __post_init__(self) -> None:
         for name in ("accel_noise", "measurement_sigma", "single_leg_sigma", "init_speed_sigma",
-                     "max_position_sigma", "leg_sigma", "leg_speed_sigma", "max_leg_sigma"):
+                     "max_position_sigma", "leg_sigma", "leg_speed_sigma", "max_leg_sigma",
+                     "leg_offset_along", "leg_offset_across", "walking_speed"):
             object.__setattr__(self, name, check_positive(getattr(self, name), name))  # fmt: skip
         object.__setattr__(self, "gate_probability", check_range(
             self.gate_probability, "gate_probability", 0.0, 1.0, closed_high=False))  # fmt: skip
@@ -128,6 +155,10 @@ class TrackerParams:
             raise ValueError(f"confirm_hits must be <= confirm_window={n}, got {m}")
         object.__setattr__(self, "confirm_hits", m)
         object.__setattr__(self, "confirm_window", n)
+        object.__setattr__(self, "relink_time",
+                           check_nonnegative(self.relink_time, "relink_time"))  # fmt: skip
+        object.__setattr__(self, "spawn_min_points",
+                           check_int(self.spawn_min_points, "spawn_min_points", 1))  # fmt: skip
         object.__setattr__(self, "max_misses", check_int(self.max_misses, "max_misses", 0))
         d = check_nonnegative(self.spawn_min_distance, "spawn_min_distance")
         object.__setattr__(self, "spawn_min_distance", d)
@@ -228,6 +259,10 @@ class PeopleTracker:
         self._age = np.empty(0, dtype=np.int64)
         self._hits = np.empty(0, dtype=np.int64)
         self._misses = np.empty(0, dtype=np.int64)
+        self._last_x = np.empty((0, 4))
+        self._last_P = np.empty((0, 4, 4))
+        self._last_t = np.empty(0)
+        self._dead: list = []  # (id, deleted at, last x, last P, last update stamp)
         self._next_id = 1
         self._stamp = -math.inf
 
@@ -272,21 +307,209 @@ class PeopleTracker:
             self._kalman_update(rows, z[cols], rvar[cols])
             for t, d in zip(rows.tolist(), cols.tolist(), strict=True):
                 self._update_legs(t, det.legs[d])
+        free = np.ones(z.shape[0], dtype=bool)
+        free[cols] = False
+        self._finish(hit, det, np.flatnonzero(free))
+        return self.tracks()
+
+    def update_legs(self, legs, stamp: float, pairing: PairingParams | None = None,
+                    *, scores=None) -> list[Track]:
+        """Run one tracking step on leg detections, associated to the tracks leg by leg.
+
+        Each track can take up to two legs. The legs are assigned to the tracks jointly (the
+        Hungarian method over two slots per track), with the cost of leg ``l`` for track ``t``
+        the negative log-likelihood of the leg about the track's predicted centre,
+        ``y^T S^-1 y + ln det S`` with ``S = P_pos + C_leg`` and ``C_leg`` the spread of a
+        leg about its person's centre (``leg_offset_along`` along the track's velocity,
+        ``leg_offset_across`` across it), gated by the chi-square quantile. Two legs
+        assigned to one track farther apart than ``pairing.max_pair_distance`` keep only the
+        likelier one. A track with two legs is updated with their midpoint
+        (``measurement_sigma``), with one leg with that leg (``single_leg_sigma``). The legs
+        left over (of at least ``spawn_min_points`` points) are paired (`pair_legs`) and
+        start new tracks as in `update`. Two people
+        walking close together thus keep their own legs: a leg between them goes where the
+        joint assignment is likeliest instead of being paired with the other person's leg
+        before tracking (legs associated to person tracks as in K. O. Arras et al., ICRA
+        2008, and A. Leigh et al., "Person tracking and following with 2D laser scanners",
+        ICRA 2015).
+
+        Parameters
+        ----------
+        legs : LegDetections or array_like of shape (L, 2)
+            This frame's leg detections (centres in metres).
+        stamp : float
+            Time of the frame, seconds, not earlier than the previous one.
+        pairing : PairingParams, optional
+            Pairing of the legs left over (defaults: ``PairingParams()``).
+        scores : array_like, shape (L,), optional
+            Leg scores for an array input (1 when omitted).
+
+        Returns
+        -------
+        list of Track
+            All live tracks (tentative and confirmed), ordered by id.
+
+        Raises
+        ------
+        ValueError
+            If ``stamp`` goes back in time or is not finite, or the legs are malformed.
+
+        Examples
+        --------
+        Two people 0.6 m apart walking side by side along x at 1 m/s, their legs a step
+        apart along x:
+
+        >>> tr = PeopleTracker()
+        >>> for k in range(10):
+        ...     x = 0.1 * k
+        ...     s = 0.2 if k % 2 else -0.2
+        ...     legs = [[x + s, 0.1], [x - s, -0.1], [x + s, 0.7], [x - s, 0.5]]
+        ...     tracks = tr.update_legs(legs, 0.1 * k)
+        >>> sorted(t.position.round(1).tolist() for t in tracks), len({t.id for t in tracks})
+        ([[0.9, 0.0], [0.9, 0.6]], 2)
+        """
+        pairing = PairingParams() if pairing is None else pairing
+        if not isinstance(pairing, PairingParams):
+            raise TypeError(f"pairing must be a PairingParams, got {type(pairing).__name__}")
+        if isinstance(legs, LegDetections):
+            pos, s = legs.positions, legs.scores
+            starts = legs.n_points >= self._p.spawn_min_points
+        else:
+            pos = check_points(legs, "legs")
+            s = np.ones(pos.shape[0]) if scores is None else np.asarray(scores, dtype=np.float64)
+            if s.shape != (pos.shape[0],):
+                raise ValueError(f"scores must have shape ({pos.shape[0]},), got {s.shape}")
+            starts = np.ones(pos.shape[0], dtype=bool)
+        stamp = check_stamp(stamp)
+        if stamp < self._stamp:
+            raise ValueError(f"stamp must not go back in time: got {stamp} after {self._stamp}")
+        dt = 0.0 if math.isinf(self._stamp) else stamp - self._stamp
+        self._stamp = stamp
+        p = self._p
+        self._predict(dt)
+        n_t = self._x.shape[0]
+        owner = self._associate_legs(pos, pairing.max_pair_distance)
+        hit = np.zeros(n_t, dtype=bool)
+        rows, zs, rv, leg_z = [], [], [], []
+        for t in range(n_t):
+            mine = np.flatnonzero(owner == t)
+            if mine.size == 0:
+                continue
+            hit[t] = True
+            rows.append(t)
+            lz = np.full((2, 2), np.nan)
+            lz[: mine.size] = pos[mine]
+            leg_z.append(lz)
+            zs.append(pos[mine].mean(axis=0))
+            rv.append(p.measurement_sigma**2 if mine.size == 2 else p.single_leg_sigma**2)
+        if rows:
+            r = np.array(rows, dtype=np.int64)
+            self._kalman_update(r, np.array(zs), np.array(rv))
+            for t, lz in zip(rows, leg_z, strict=True):
+                self._update_legs(t, lz)
+        rest = np.flatnonzero((owner < 0) & starts)
+        det = pair_legs(pos[rest], pairing, scores=s[rest])
+        self._finish(hit, det, np.arange(len(det)))
+        return self.tracks()
+
+    def _associate_legs(self, pos: np.ndarray, max_pair: float) -> np.ndarray:
+        """Track of each leg (-1: none) by the joint assignment of `update_legs`."""
+        n_t, n_l = self._x.shape[0], pos.shape[0]
+        owner = np.full(n_l, -1, dtype=np.int64)
+        if n_t == 0 or n_l == 0:
+            return owner
+        p = self._p
+        v = self._x[:, 2:]
+        speed = np.hypot(v[:, 0], v[:, 1])
+        walking = speed > p.walking_speed
+        u = np.where(walking[:, None], v / np.where(walking, speed, 1.0)[:, None], [1.0, 0.0])
+        a2 = p.leg_offset_along**2
+        c2 = np.where(walking, p.leg_offset_across**2, a2)
+        # C_leg = a2 u u^T + c2 (I - u u^T)
+        s00 = self._P[:, 0, 0] + c2 + (a2 - c2) * u[:, 0] ** 2
+        s11 = self._P[:, 1, 1] + c2 + (a2 - c2) * u[:, 1] ** 2
+        s01 = self._P[:, 0, 1] + (a2 - c2) * u[:, 0] * u[:, 1]
+        y0 = pos[None, :, 0] - self._x[:, 0][:, None]
+        y1 = pos[None, :, 1] - self._x[:, 1][:, None]
+        det = (s00 * s11 - s01 * s01)[:, None]
+        d2 = (s11[:, None] * y0 * y0 - 2.0 * s01[:, None] * y0 * y1
+              + s00[:, None] * y1 * y1) / det  # fmt: skip
+        ok = np.repeat(d2 <= p.gate, 2, axis=0)  # (2 n_t, n_l): slot 2t + k is leg k of t
+        cost = np.repeat(d2 + np.log(det), 2, axis=0)
+        if not ok.any():
+            return owner
+        big = 2.0 * min(2 * n_t, n_l) * (np.abs(cost[ok]).max() + 1.0) + 1.0
+        c = np.where(ok, cost, big)
+        rows, cols = linear_sum_assignment(c)
+        good = ok[rows, cols]
+        rows, cols = rows[good] // 2, cols[good]
+        owner[cols] = rows
+        # Two legs of one track too far apart: keep the likelier.
+        for t in np.unique(rows).tolist():
+            mine = np.flatnonzero(owner == t)
+            if mine.size == 2 and math.hypot(*(pos[mine[0]] - pos[mine[1]])) > max_pair:
+                drop = mine[0] if d2[t, mine[0]] > d2[t, mine[1]] else mine[1]
+                owner[drop] = -1
+        return owner
+
+    def _finish(self, hit: np.ndarray, det: PersonDetections, free: np.ndarray) -> None:
+        """Counters, confirmation, deletion, and new tracks from the ``free`` detections."""
+        p = self._p
         self._age += 1
         self._hits += hit
         self._misses = np.where(hit, 0, self._misses + 1)
+        was = self._confirmed.copy()
         self._confirmed |= (self._hits >= p.confirm_hits) & (self._age <= p.confirm_window)
+        if p.relink_time > 0:
+            self._relink(np.flatnonzero(self._confirmed & ~was))
         pos_var = self._max_position_variance()
         keep = np.where(
             self._confirmed,
             self._misses <= p.max_misses,
             self._age < p.confirm_window,
         ) & (pos_var <= p.max_position_sigma**2)
+        if p.relink_time > 0:
+            gone = np.flatnonzero(~keep & self._confirmed)
+            self._dead.extend((int(self._id[t]), self._stamp, self._last_x[t].copy(),
+                               self._last_P[t].copy(), self._last_t[t]) for t in gone.tolist())
         self._select(keep)
-        free = np.ones(z.shape[0], dtype=bool)
-        free[cols] = False
-        self._spawn(det, np.flatnonzero(free))
-        return self.tracks()
+        self._spawn(det, free)
+
+    def _relink(self, new: np.ndarray) -> None:
+        """Give newly confirmed tracks the id of a recently deleted track they continue.
+
+        A confirmed track deleted at most ``relink_time`` seconds ago is predicted (constant
+        velocity, from its last update) to the newly confirmed track's stamp; when the new
+        track's position lies within the gate of the difference (covariance: the sum of the
+        two position covariances), the new track takes the old id (nearest first). The
+        person was lost and found again: a fragmentation, not a new identity (the linking
+        of track fragments, cf. C. Huang, B. Wu and R. Nevatia, "Robust object tracking by
+        hierarchical association of detection responses", ECCV 2008).
+        """
+        p = self._p
+        self._dead = [d for d in self._dead if self._stamp - d[1] <= p.relink_time]
+        if new.size == 0 or not self._dead:
+            return
+        q = p.accel_noise
+        pairs = []
+        for t in new.tolist():
+            for k, (_, _, x, P, t0) in enumerate(self._dead):
+                dt = self._stamp - t0
+                xp = x[:2] + dt * x[2:]
+                S = (P[:2, :2] + dt * (P[:2, 2:] + P[2:, :2]) + dt * dt * P[2:, 2:]
+                     + q * dt**3 / 3.0 * np.eye(2) + self._P[t, :2, :2])  # fmt: skip
+                y = self._x[t, :2] - xp
+                d2 = float(y @ np.linalg.solve(S, y))
+                if d2 <= p.gate:
+                    pairs.append((d2, t, k))
+        used_t, used_k = set(), set()
+        for _, t, k in sorted(pairs):
+            if t in used_t or k in used_k:
+                continue
+            used_t.add(t)
+            used_k.add(k)
+            self._id[t] = self._dead[k][0]
+        self._dead = [d for k, d in enumerate(self._dead) if k not in used_k]
 
     def tracks(self) -> list[Track]:
         """All live tracks after the last update, ordered by id."""
@@ -372,6 +595,9 @@ class PeopleTracker:
         P = ikh @ P @ np.swapaxes(ikh, 1, 2) + K @ R @ np.swapaxes(K, 1, 2)
         self._x[rows] = x
         self._P[rows] = 0.5 * (P + np.swapaxes(P, 1, 2))
+        self._last_x[rows] = self._x[rows]
+        self._last_P[rows] = self._P[rows]
+        self._last_t[rows] = self._stamp
 
     def _update_legs(self, t: int, legs_z: np.ndarray) -> None:
         p = self._p
@@ -435,7 +661,7 @@ class PeopleTracker:
         if keep.all():
             return
         for name in ("_x", "_P", "_legs", "_lvar", "_id", "_confirmed", "_age", "_hits",
-                     "_misses"):  # fmt: skip
+                     "_misses", "_last_x", "_last_P", "_last_t"):  # fmt: skip
             setattr(self, name, getattr(self, name)[keep])
 
     def _spawn(self, det: PersonDetections, free: np.ndarray) -> None:
@@ -468,6 +694,9 @@ class PeopleTracker:
         lvar = np.where(np.isnan(legs[:, :, 0]), np.inf, p.leg_sigma**2)
         self._x = np.concatenate((self._x, x))
         self._P = np.concatenate((self._P, P))
+        self._last_x = np.concatenate((self._last_x, x))
+        self._last_P = np.concatenate((self._last_P, P))
+        self._last_t = np.concatenate((self._last_t, np.full(n, self._stamp)))
         self._legs = np.concatenate((self._legs, legs))
         self._lvar = np.concatenate((self._lvar, lvar))
         ids = np.arange(self._next_id, self._next_id + n, dtype=np.int64)

@@ -2,13 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
 import pytest
 
 import worlds
-from processing.people import BackgroundParams, PipelineParams
 from sim.lidar_presets import lidar_preset
 from sim.noise import BeamMixture, GaussianRange, NoiseSpec
 from sim.people_truth import PeopleState
@@ -35,8 +35,8 @@ from sim.score_tracking import (
 )
 
 #: Short runs: the background trains on 2 s instead of 10 s.
-SHORT = PipelineParams(background=BackgroundParams(train_scans=30, adopt_fraction=0.1),
-                       pairing=TRACKING_PARAMS.pairing, tracker=TRACKING_PARAMS.tracker)
+SHORT = dataclasses.replace(TRACKING_PARAMS, background=dataclasses.replace(
+    TRACKING_PARAMS.background, train_scans=30))
 HALL = TRACKING_SCENARIO.replace(duration=20.0, seed=3)
 
 
@@ -228,9 +228,10 @@ def test_the_truth_is_taken_at_the_middle_beam_in_the_world_frame(report, record
     assert set(np.unique(status).tolist()) <= {VISIBLE, OCCLUDED, HIDDEN, OUT_OF_VIEW}
     seen = report.truth["leg_beams"].sum(axis=1) > 0
     np.testing.assert_array_equal(seen, status == VISIBLE)
-    # Every tracked position lies inside the hall's bounds (tracks are in the world frame).
+    # Every tracked position lies inside the hall's bounds (tracks are in the world frame),
+    # give or take the coasting of a person who left by a door (the exits reach 1.8 m out).
     pos = report.tracks["position"]
-    assert pos.size and np.all((pos > -2.0) & (pos < 22.0))
+    assert pos.size and np.all((pos > -3.0) & (pos < 23.0))
 
 
 def test_tracks_and_truth_histories(report):

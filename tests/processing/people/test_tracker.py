@@ -85,6 +85,22 @@ def test_a_gap_longer_than_max_misses_ends_the_track():
     assert m.num_switches == 1  # the new track is a new identity
 
 
+def test_a_track_found_again_within_relink_time_keeps_its_id():
+    truth = line([0.0, 0.0], [1.0, 0.0], 60)[:, None, :]
+    gap = set(range(20, 35))  # 1.5 s without a detection: the track is deleted
+    params = TrackerParams(max_misses=5, relink_time=3.0)
+    m, tracks = run(truth, drop=lambda f, i: f in gap, params=params)
+    assert [t.id for t in tracks] == [1]
+    assert m.num_switches == 0 and m.num_fragmentations == 1
+    # Somebody appearing elsewhere is no continuation: a new id.
+    away = np.full((10, 2), np.nan)  # gone long enough for the first track to be deleted
+    truth2 = np.concatenate((truth[:20, 0], away, line([5.0, 6.0], [1.0, 0.0], 30)))[:, None]
+    _, tracks = run(truth2, params=params)
+    assert [t.id for t in tracks] == [2]
+    with pytest.raises(ValueError, match="relink_time"):
+        TrackerParams(relink_time=-1.0)
+
+
 def test_clutter_does_not_confirm_tracks():
     truth = line([0.0, 0.0], [0.8, 0.0], 50)[:, None, :]
     m, _ = run(truth, clutter=3, seed=1)
