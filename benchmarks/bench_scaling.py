@@ -1,6 +1,6 @@
 """Benchmark runner scaling: one suite on 1 and 2 local workers, and on Ray, in one run.
 
-The same suite (default ``matching``: 96 cells, about a minute on one core) runs three times
+The same suite (default ``matching``: 96 cells, 20 to 30 seconds on one core) runs three times
 into fresh results databases:
 
 * ``local``, 1 worker: one spawned worker process (the reference);

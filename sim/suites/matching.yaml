@@ -1,7 +1,7 @@
-# Scan matching across worlds and noise levels: 96 cells of 30 scan pairs each, about a
-# minute on one core. benchmarks/bench_scaling.py times it on 1 and 2 workers and on Ray.
+# Scan matching across worlds and noise levels: 96 cells of 30 scan pairs each, 20 to 30
+# seconds on one core. benchmarks/bench_scaling.py times it on 1 and 2 workers and on Ray.
 version: 1
-description: ICP and PL-ICP on scan pairs, 4 worlds x 4 noise levels x 3 seeds (about 1 min on 1 core)
+description: ICP and PL-ICP on scan pairs, 4 worlds x 4 noise levels x 3 seeds (20-30 s on 1 core)
 duration: 6.0
 worlds:
   - corridor
