@@ -98,6 +98,13 @@ def _frames(report: TrackingReport):
                h["id"], h["position"], people.frame(f)["position"])  # fmt: skip
 
 
+def _count(counter: Counter, cause: str) -> None:
+    """Count ``cause`` under its family (before any ``/``) and, when it has one, itself."""
+    counter[cause.split("/")[0]] += 1
+    if "/" in cause:
+        counter[cause] += 1
+
+
 def classify_errors(report: TrackingReport, *, young: float = 1.0, miss_frames: int = 3,
                     lag: float = 0.5) -> dict:
     """Classify the ID switches, fragmentations, false positives and misses of a report.
@@ -194,9 +201,7 @@ def classify_errors(report: TrackingReport, *, young: float = 1.0, miss_frames: 
                     cause = "drift/lagging"
                 else:
                     cause = "drift/to_clutter"
-            sw[cause.split("/")[0]] += 1
-            if "/" in cause:
-                sw[cause] += 1
+            _count(sw, cause)
             events.append({"frame": f, "time": f * dt, "person": o, "old": old, "new": h,
                            "cause": cause, "gap": gap, "separation": sep})  # fmt: skip
         # Fragmentations: matched last frame, unmatched now, still an object.
@@ -209,9 +214,7 @@ def classify_errors(report: TrackingReport, *, young: float = 1.0, miss_frames: 
                 cause = "old_taken"
             else:
                 cause = "old_drift"
-            frag[cause.split("/")[0]] += 1
-            if "/" in cause:
-                frag[cause] += 1
+            _count(frag, cause)
         # False positives and misses.
         matched_pos = [hp[k] for k, h in enumerate(hid.tolist()) if h in hyp_obj]
         for k, h in enumerate(hid.tolist()):

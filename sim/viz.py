@@ -1489,6 +1489,13 @@ def _check_tracking_report(report) -> None:
         )
 
 
+def _tracking_stamps(stream, report) -> np.ndarray:
+    """Check the arguments of a tracking logger; the report's scan stamps, seconds, shape (F,)."""
+    _check_stream(stream)
+    _check_tracking_report(report)
+    return np.asarray(report.stamps, dtype=np.float64)
+
+
 def log_people(stream: rr.RecordingStream, recording: Recording) -> None:
     """Log the true people of a recording: body centres and legs, one row per record.
 
@@ -1550,9 +1557,7 @@ def log_tracking(stream: rr.RecordingStream, report) -> None:
     report : sim.score_tracking.TrackingReport
         A scored run.
     """
-    _check_stream(stream)
-    _check_tracking_report(report)
-    stamps = np.asarray(report.stamps, dtype=np.float64)
+    stamps = _tracking_stamps(stream, report)
     if stamps.size == 0:
         return
     stream.log("map/tracking/truth", _annotation_context(TRACKING_STATUS_CLASSES), static=True)
@@ -1633,9 +1638,7 @@ def log_tracking_metrics(stream: rr.RecordingStream, report) -> None:
     report : sim.score_tracking.TrackingReport
         A scored run.
     """
-    _check_stream(stream)
-    _check_tracking_report(report)
-    stamps = np.asarray(report.stamps, dtype=np.float64)
+    stamps = _tracking_stamps(stream, report)
     if stamps.size == 0:
         return
     truth = report.truth

@@ -48,7 +48,7 @@ from processing.matching.covariance import point_to_line_unchecked
 from processing.matching.finish import failure, finish
 from processing.matching.params import PLICPParams
 from processing.matching.prepared import PreparedScan, as_guess, prepare_scan, readings
-from processing.matching.restart import best_restart, needs_restart
+from processing.matching.restart import match_with_restarts
 from processing.matching.result import MatchResult
 from processing.matching.search import nearest_by_bearing
 from processing.matching.steps import (
@@ -170,17 +170,9 @@ def plicp(reference, current, guess=None, params: PLICPParams | None = None) -> 
         line_window=params.line_window, line_span=params.line_span,
     )
     cur_pts, cur_r, cur_a, _ = readings(current, "current")
-    need = params.min_correspondences
-    if len(ref) < need or cur_r.size < need:
-        return failure(guess, params, 0, 0,
-                       f"too few valid points: reference {len(ref)}, current {cur_r.size}, "
-                       f"need {need}")
-    first = _iterate(ref, cur_pts, cur_r, cur_a, guess, params)
-    if not needs_restart(first, guess, params):
-        return first
-    return best_restart(first, guess,
-                        lambda start: _iterate(ref, cur_pts, cur_r, cur_a, start, params),
-                        ref, cur_pts, params, params.restart_truncation)
+    return match_with_restarts(
+        lambda start: _iterate(ref, cur_pts, cur_r, cur_a, start, params),
+        ref, cur_pts, guess, params)
 
 
 def _iterate(ref: PreparedScan, cur_pts, cur_r, cur_a, guess: Pose2D, params) -> MatchResult:

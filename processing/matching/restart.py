@@ -33,12 +33,14 @@ import math
 
 import numpy as np
 
+from processing.matching.finish import failure
 from processing.matching.prepared import PreparedScan
 from processing.matching.result import MatchResult
 from processing.matching.steps import closest_on_polyline, transform
 from processing.types import Pose2D
 
-__all__ = ["IMPROVEMENT", "best_restart", "needs_restart", "restart_starts", "truncated_cost"]
+__all__ = ["IMPROVEMENT", "best_restart", "match_with_restarts", "needs_restart", "restart_starts",
+           "truncated_cost"]
 
 #: A restart is kept only when its truncated cost is below this fraction of the first one's.
 IMPROVEMENT = 0.9
@@ -134,3 +136,38 @@ def best_restart(first: MatchResult, guess: Pose2D, run, ref: PreparedScan,
         best, iterations=total,
         message=f"{best.message}; {len(starts)} restarts (CSM rule), {kept}",
     )
+
+
+def match_with_restarts(run, ref: PreparedScan, cur_pts: np.ndarray, guess: Pose2D,
+                        params) -> MatchResult:
+    """The driver shared by ICP and PL-ICP: check the point counts, run, restart if doubtful.
+
+    Parameters
+    ----------
+    run : callable
+        ``run(start: Pose2D) -> MatchResult``, one run of the matcher's iteration from
+        ``start`` (no restarts).
+    ref : PreparedScan
+        The reference scan.
+    cur_pts : numpy.ndarray, shape (M, 2)
+        The valid current points in their own sensor frame, metres.
+    guess : Pose2D
+        The initial ``ref_T_cur``.
+    params : ICPParams or PLICPParams
+
+    Returns
+    -------
+    MatchResult
+        A `processing.matching.finish.failure` when the reference or the current scan has
+        fewer than ``params.min_correspondences`` points; else the first run's result, or the
+        best of it and its restarts (`best_restart`) when `needs_restart` says so.
+    """
+    need = params.min_correspondences
+    if len(ref) < need or cur_pts.shape[0] < need:
+        return failure(guess, params, 0, 0,
+                       f"too few valid points: reference {len(ref)}, current {cur_pts.shape[0]}, "
+                       f"need {need}")
+    first = run(guess)
+    if not needs_restart(first, guess, params):
+        return first
+    return best_restart(first, guess, run, ref, cur_pts, params, params.restart_truncation)

@@ -290,13 +290,8 @@ class PeopleTracker:
         det = detections
         if not isinstance(det, PersonDetections):
             det = PersonDetections.from_positions(det)
-        stamp = check_stamp(stamp)
-        if stamp < self._stamp:
-            raise ValueError(f"stamp must not go back in time: got {stamp} after {self._stamp}")
-        dt = 0.0 if math.isinf(self._stamp) else stamp - self._stamp
-        self._stamp = stamp
+        self._advance(stamp)
         p = self._p
-        self._predict(dt)
         z = det.positions
         rvar = np.where(det.n_legs >= 2, p.measurement_sigma**2, p.single_leg_sigma**2)
         rows, cols = self._associate(z, rvar)
@@ -380,13 +375,8 @@ class PeopleTracker:
             if s.shape != (pos.shape[0],):
                 raise ValueError(f"scores must have shape ({pos.shape[0]},), got {s.shape}")
             starts = np.ones(pos.shape[0], dtype=bool)
-        stamp = check_stamp(stamp)
-        if stamp < self._stamp:
-            raise ValueError(f"stamp must not go back in time: got {stamp} after {self._stamp}")
-        dt = 0.0 if math.isinf(self._stamp) else stamp - self._stamp
-        self._stamp = stamp
+        self._advance(stamp)
         p = self._p
-        self._predict(dt)
         n_t = self._x.shape[0]
         owner = self._associate_legs(pos, pairing.max_pair_distance)
         hit = np.zeros(n_t, dtype=bool)
@@ -411,6 +401,15 @@ class PeopleTracker:
         det = pair_legs(pos[rest], pairing, scores=s[rest])
         self._finish(hit, det, np.arange(len(det)))
         return self.tracks()
+
+    def _advance(self, stamp) -> None:
+        """Check ``stamp`` (finite, not before the previous one) and predict the tracks to it."""
+        stamp = check_stamp(stamp)
+        if stamp < self._stamp:
+            raise ValueError(f"stamp must not go back in time: got {stamp} after {self._stamp}")
+        dt = 0.0 if math.isinf(self._stamp) else stamp - self._stamp
+        self._stamp = stamp
+        self._predict(dt)
 
     def _associate_legs(self, pos: np.ndarray, max_pair: float) -> np.ndarray:
         """Track of each leg (-1: none) by the joint assignment of `update_legs`."""

@@ -1,6 +1,6 @@
 # Everything once: every task on the built-in worlds and two generated ones, every noise
-# level, with and without a crowd, two seeds. About 40 CPU minutes (20 to 30 minutes on two
-# free cores); for more seeds, sensors or worlds copy this file and run it on a cluster
+# level, with and without a crowd, two seeds: 1,196 cells, about 15 CPU minutes (13 minutes
+# on two shared cores); for more seeds, sensors or worlds copy this file and run it on a cluster
 # (scanbench bench my_full.yaml --backend ray --address ...).
 version: 1
 description: every task on built-in and generated worlds, all noise levels, with crowds
