@@ -1,5 +1,5 @@
 # Everything once: every task on the built-in worlds and two generated ones, every noise
-# level, with and without a crowd, two seeds: 1,196 cells, about 15 CPU minutes (13 minutes
+# level, with and without a crowd, two seeds: 1,220 cells, about 15 CPU minutes (13 minutes
 # on two shared cores); for more seeds, sensors or worlds copy this file and run it on a cluster
 # (scanbench bench my_full.yaml --backend ray --address ...).
 version: 1
@@ -30,7 +30,8 @@ tasks:
     noise: [default, high]
     options: {scan_step: 4}
   tracking:
-    algorithms: [default]
+    # default: the library's PipelineParams(); the hall-tuned parameters by import path
+    algorithms: [default, "sim.score_tracking:TRACKING_PARAMS"]
     metrics: [mota, idf1, motp, switches_per_5min, person_ap, seconds_per_scan]
     worlds: [hall, junction]
     sensors: [sick_tim571]
