@@ -42,7 +42,8 @@ from sim.recording import Recording, versions
 from sim.robot import Robot, RobotSpec
 from sim.world import DEFAULT_DT, MovingCircles, World
 
-__all__ = ["DEFAULT_SCENARIO", "Scenario", "Simulation", "SweepResult", "run"]
+__all__ = ["DEFAULT_SCENARIO", "Scenario", "Simulation", "SweepResult", "assemble_recording",
+           "run"]
 
 #: Odometry noise of a typical indoor differential-drive base at 20 Hz: about 1.6 % of
 #: distance travelled (one sigma) in translation and 0.3 deg per metre in heading.
@@ -457,10 +458,27 @@ def run(scenario: Scenario = DEFAULT_SCENARIO, *,
             people.append(sim.crowd.truth())
         if progress is not None:
             progress(k / steps)
-    return _recording(sim, times, poses, odo, cmds, coll, sweeps, people)
+    return assemble_recording(sim, times, poses, odo, cmds, coll, sweeps, people)
 
 
-def _recording(sim: Simulation, times, poses, odo, cmds, coll, sweeps, people) -> Recording:
+def assemble_recording(sim: Simulation, times, poses, odo, cmds, coll, sweeps, people, *,
+                       metadata: dict | None = None) -> Recording:
+    """The `Recording` of a finished run of ``sim``, laid out as `run` lays it out.
+
+    Parameters
+    ----------
+    sim : Simulation
+        The simulation that ran.
+    times, poses, odo, cmds, coll : numpy.ndarray
+        Per physics record: time (s), true pose and odometry pose ``(x, y, theta)``, commanded
+        ``(v, omega)`` and the collision count.
+    sweeps : list of SweepResult
+        The completed sweeps, in order.
+    people : list of PeopleState
+        The people at every physics record (empty without a crowd).
+    metadata : dict, optional
+        Extra metadata entries (e.g. ``{"kidnap": ...}``) added to the recording's own.
+    """
     lidar = sim.lidar
     n = lidar.beams
     truth_fields = [f.name for f in dataclasses.fields(BeamTruth)]
@@ -481,15 +499,15 @@ def _recording(sim: Simulation, times, poses, odo, cmds, coll, sweeps, people) -
         "range_max": lidar.range_max if first is None else first.range_max,
         "frame_id": lidar.frame_id,
     }
-    metadata = {
+    meta = {
         "scenario": sim.scenario.describe(),
         "world_name": sim.spec.name,
         "world_yaml": sim.spec.to_yaml(),
         "scan": scan_meta,
         "versions": versions(),
-    }
+    } | (metadata or {})
     return Recording(
-        metadata=metadata, times=times, true_poses=poses, odometry=odo, commands=cmds,
+        metadata=meta, times=times, true_poses=poses, odometry=odo, commands=cmds,
         collisions=coll, beam_angles=lidar.angles, scan_stamps=stamps, scan_ranges=ranges,
         truth=truth, people=people_table(people, range(len(people))),
     )  # fmt: skip

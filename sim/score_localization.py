@@ -66,7 +66,6 @@ jump. The time of the kidnapping is stored in the recording's metadata (``"kidna
 
 from __future__ import annotations
 
-import dataclasses
 import logging
 import math
 import os
@@ -107,10 +106,8 @@ from processing.metrics.trajectory import (
 )
 from processing.types import Pose2D
 from sim.errors import ScenarioError
-from sim.lidar import BeamTruth
-from sim.people_truth import people_table
-from sim.recording import Recording, versions
-from sim.scenario import Scenario, Simulation, SweepResult
+from sim.recording import Recording
+from sim.scenario import Scenario, Simulation, SweepResult, assemble_recording
 
 __all__ = [
     "LOCALIZERS",
@@ -1047,34 +1044,5 @@ def kidnapped_scenario_recording(scenario: Scenario, at: float, pose: Pose2D, *,
         if progress is not None:
             progress(k / steps)
     kidnap["dropped_scans"] = dropped
-    return _recording(sim, times, poses, odo, cmds, coll, sweeps, people, kidnap)
-
-
-def _recording(sim: Simulation, times, poses, odo, cmds, coll, sweeps, people,
-               kidnap: dict) -> Recording:
-    """A `Recording` of a run, laid out as `sim.scenario.run` lays it out."""
-    lidar = sim.lidar
-    n = lidar.beams
-    truth_fields = [f.name for f in dataclasses.fields(BeamTruth)]
-    if sweeps:
-        truth = {k: np.stack([getattr(s.truth, k) for s in sweeps]) for k in truth_fields}
-        ranges = np.stack([s.scan.ranges for s in sweeps])
-        stamps = np.array([s.scan.stamp for s in sweeps])
-    else:
-        truth = {k: np.zeros((0, n, 3) if k == "sensor_pose" else (0, n)) for k in truth_fields}
-        ranges, stamps = np.zeros((0, n)), np.zeros(0)
-    metadata = {
-        "scenario": sim.scenario.describe(),
-        "world_name": sim.spec.name,
-        "world_yaml": sim.spec.to_yaml(),
-        "scan": {"time_increment": lidar.time_increment, "scan_time": lidar.scan_time,
-                 "range_min": lidar.range_min, "range_max": lidar.range_max,
-                 "frame_id": lidar.frame_id},
-        "versions": versions(),
-        "kidnap": kidnap,
-    }
-    return Recording(
-        metadata=metadata, times=times, true_poses=poses, odometry=odo, commands=cmds,
-        collisions=coll, beam_angles=lidar.angles, scan_stamps=stamps, scan_ranges=ranges,
-        truth=truth, people=people_table(people, range(len(people))),
-    )
+    return assemble_recording(sim, times, poses, odo, cmds, coll, sweeps, people,
+                              metadata={"kidnap": kidnap})
