@@ -171,19 +171,22 @@ GROUND_TRUTHS = ("coast", "visible")
 #: The sensor of the tracking scenario.
 TRACKING_SENSOR = "sick_tim571"
 
-#: Mean time a person stays in ``hall`` with the default behaviour mix, ``a + b * people``
-#: seconds for ``people`` present on average (Little's law, people present over arrival
-#: rate, measured over 300 s runs of seeds 0-7 at 5 to 40 people: stands of 20-90 s are in
-#: it, and crowds walk slower). ``arrival_rate = people / stay`` keeps about ``people`` in
-#: the hall; single 5-minute runs vary by about +-30 %.
-HALL_STAY = (19.0, 0.75)
+#: Mean time a person spends inside ``hall``'s walls with the default behaviour mix,
+#: ``a + b * people`` seconds for ``people`` present there on average (Little's law, people
+#: inside over arrival rate, measured over 300 s runs, the first 60 s left out, of seeds 0-7
+#: at 0.15-0.9 arrivals per second, 3 to 26 people inside: stands of 20-90 s are in it, and
+#: crowds walk slower; the walks outside, from the entrances to the doors and from the doors
+#: to the exits, are not). ``arrival_rate = people / stay`` keeps about ``people`` in the
+#: hall; single 5-minute runs vary by about +-30 %.
+HALL_STAY = (19.6, 0.38)
 
 
 def hall_crowd(people: float = 10.0, **changes) -> CrowdSpec:
     """A crowd that keeps about ``people`` people in ``hall`` (with the default behaviours).
 
     ``people`` are placed at the start and arrive at ``people / stay(people)`` per second
-    (`HALL_STAY`; the steady state of Little's law), with room for twice as many at once.
+    (`HALL_STAY`; the steady state of Little's law), with room for four times as many at
+    once in the world (about as many again walk outside, to and from the doors).
 
     Parameters
     ----------
@@ -196,13 +199,13 @@ def hall_crowd(people: float = 10.0, **changes) -> CrowdSpec:
     --------
     >>> c = hall_crowd(10)
     >>> c.initial, round(c.arrival_rate, 3), c.max_people
-    (10, 0.377, 20)
+    (10, 0.427, 40)
     """
     if isinstance(people, bool) or not isinstance(people, int | float) or not people > 0:
         raise ValueError(f"people must be a number > 0, got {people!r}")
     a, b = HALL_STAY
     fields = {"initial": round(people), "arrival_rate": people / (a + b * people),
-              "max_people": max(2 * round(people), 1)} | changes  # fmt: skip
+              "max_people": max(4 * round(people), 1)} | changes  # fmt: skip
     return CrowdSpec(**fields)
 
 
@@ -225,9 +228,11 @@ TRACKING_SCENARIO = Scenario(
 #:   readings in one mode keeps that surface as background even when "no return" is more
 #:   frequent (the glass facade returns in only 3-10 % of the scans from the pillar: as
 #:   "no return" background each of its returns was a foreground point, a one-beam "leg"
-#:   10-11 m away, and the largest source of false tracks); a reading is foreground only
-#:   when shorter than the background of its neighbouring beams too (``edge_beams=1``: the
-#:   0.5 degree footprint makes mixed pixels at the depth edges of pillars and the desk);
+#:   10-11 m away, and the largest source of false tracks); each beam is judged on its own
+#:   (``edge_beams=0``: requiring a reading to be in front of its neighbours' background
+#:   too, against the mixed pixels at the depth edges of pillars and the desk, lost 4 % of
+#:   the visible legs, those just in front of something or beside a person: MOTA 0.845
+#:   against 0.880, hall, seeds 0-3, 90 s);
 #: * foreground: lone mixed pixels behind a nearer neighbouring reading are dropped
 #:   (``drop_shadows``: the edge beams of a leg return ranges between the leg and the wall
 #:   behind it, which made one-point "legs" trailing people);
@@ -250,18 +255,28 @@ TRACKING_SCENARIO = Scenario(
 #:   1.0 m position sigma) removed a few deaths but added more false positives than it saved;
 #:   instead a track confirmed within the gate of a track deleted up to 3 s before takes its
 #:   id (``relink_time``: a track that died during an occlusion and was born again was the
-#:   largest class of identity switches).
+#:   largest class of identity switches);
+#: * line of sight: a track the scan sees through (every beam within 0.2 m of its bearing
+#:   returns from 0.5 m or more beyond it) for more than one scan since its last detection
+#:   is deleted (``max_seen_through``): most false positives were tracks left behind by
+#:   their person, coasting in plain view; with that, a track may coast 15 scans (1 s,
+#:   ``max_misses``) through an occlusion instead of 10 (MOTA 0.845 against 0.793, hall,
+#:   seeds 0-3, 90 s);
+#: * the legs go to the confirmed tracks first, the tentative ones get what is left
+#:   (``confirmed_first``: a track being born beside a person took legs from that person's
+#:   track; 8 % fewer switches, IDF1 0.778 against 0.762, MOTA 0.877 against 0.880).
 TRACKING_PARAMS = PipelineParams(
-    background=BackgroundParams(train_scans=150, adopt_fraction=0.1, min_return_fraction=0.03,
-                                edge_beams=1),
+    background=BackgroundParams(train_scans=150, adopt_fraction=0.1, min_return_fraction=0.03),
     legs=LegParams(min_points=1, count_factor=4.0),
     pairing=PairingParams(max_pair_distance=0.9),
     tracker=TrackerParams(accel_noise=0.3, measurement_sigma=0.12, single_leg_sigma=0.3,
                           spawn_min_distance=0.7, confirm_hits=4, confirm_window=6,
-                          max_position_sigma=0.6, spawn_min_points=2, relink_time=3.0,
-                          leg_offset_along=0.3, leg_offset_across=0.22),
+                          max_misses=15, max_position_sigma=0.6, spawn_min_points=2,
+                          relink_time=3.0, leg_offset_along=0.3, leg_offset_across=0.22,
+                          max_seen_through=1, confirmed_first=True),
     leg_association=True,
     drop_shadows=True,
+    sight_half_width=0.2,
 )  # fmt: skip
 
 #: `TRACKING_PARAMS` before the error analysis of ``benchmarks/tracking_errors.py`` (person
@@ -524,6 +539,9 @@ class TrackingReport:
         scored scan; in view: any status but `OUT_OF_VIEW`).
     pipeline_seconds : float
         Wall-clock time spent in ``StationaryPipeline.update`` over all scans, seconds.
+    area : tuple of float or None
+        The scored area ``(x0, y0, x1, y1)``, world frame, metres (``None``: everywhere);
+        see `score_tracking`.
     """
 
     world: str
@@ -546,6 +564,7 @@ class TrackingReport:
     person_detection: Mapping[float, DetectionMetrics]
     occlusion: Mapping[str, float]
     pipeline_seconds: float
+    area: tuple[float, float, float, float] | None = None
 
     @property
     def n_frames(self) -> int:
@@ -613,6 +632,8 @@ class TrackingReport:
             status = _coast(FrameTable(truth.offsets, {"id": truth["id"],
                                                        "status": status.astype(np.int8)}),
                             self.truth_times, self.max_occlusion)  # fmt: skip
+            if self.area is not None:
+                status = _outside_hidden(truth["centre"], status, self.area)
         if math.isfinite(max_range):
             fi = truth.frame_index
             far = _distance(truth["centre"], self.sensor_poses[fi]) > max_range
@@ -620,9 +641,7 @@ class TrackingReport:
             ti = tracks.frame_index
             near = _distance(tracks["position"], self.sensor_poses[ti]) <= (
                 max_range + self.threshold)
-            counts = np.bincount(ti[near], minlength=len(tracks))
-            tracks = FrameTable(np.concatenate(([0], np.cumsum(counts))),
-                                {k: v[near] for k, v in tracks.columns.items()})
+            tracks = _keep_rows(tracks, near)
         truth = FrameTable(truth.offsets, dict(truth.columns) | {"status": status.astype(np.int8)})
         return _mot(truth, tracks, variant, self.threshold)
 
@@ -739,8 +758,9 @@ class _Scorer:
 
     def __init__(self, *, world: str, sensor: str, params: PipelineParams | None,
                  threshold: float, max_occlusion: float, mask: MapStaticMask | None,
-                 tracker=None) -> None:
+                 tracker=None, area: tuple[float, float, float, float] | None = None) -> None:
         self.world, self.sensor = world, sensor
+        self.area = area
         self.threshold, self.max_occlusion = threshold, max_occlusion
         self.mask = None if mask is None else _LocalisedMask(mask)
         # A user's tracker replaces the pipeline; it gets no map mask (see score_tracking).
@@ -814,10 +834,16 @@ class _Scorer:
         truth = FrameTable.build(self.frames["truth"], _TRUTH_LAYOUT)
         stamps = np.array(self.stamps)
         status = _coast(truth, np.array(self.times), self.max_occlusion)
-        truth = FrameTable(truth.offsets, dict(truth.columns) | {"status": status})
         legs = FrameTable.build(self.frames["legs"], _LEG_LAYOUT)
         people = FrameTable.build(self.frames["people"], _PEOPLE_LAYOUT)
         tracks = FrameTable.build(self.frames["tracks"], _TRACK_LAYOUT)
+        if self.area is not None:
+            # Outside the scored area: people are don't care, far tracks and detections out.
+            status = _outside_hidden(truth["centre"], status, self.area)
+            tracks = _keep_rows(tracks, _within(tracks["position"], self.area, self.threshold))
+            legs = _keep_rows(legs, _within(legs["position"], self.area, 0.5))
+            people = _keep_rows(people, _within(people["position"], self.area, 0.5))
+        truth = FrameTable(truth.offsets, dict(truth.columns) | {"status": status})
         mot = {name: _mot(truth, tracks, name, self.threshold) for name in GROUND_TRUTHS}
         gap = round(self.max_occlusion / self.scan_time) if self.scan_time > 0 else 0
         short = {name: _mot(truth, tracks, name, self.threshold, gap).num_switches
@@ -825,7 +851,8 @@ class _Scorer:
         leg_gt, person_gt = [], []
         for f in range(len(truth)):
             fr = truth.frame(f)
-            leg_gt.append(fr["legs"][fr["leg_beams"] > 0])
+            # (people outside the area are HIDDEN: none of their legs is scored)
+            leg_gt.append(fr["legs"][(fr["leg_beams"] > 0) & (fr["status"] != HIDDEN)[:, None]])
             person_gt.append(fr["centre"][fr["status"] == VISIBLE])
         legs_d = detection_report(leg_gt, [legs.frame(f)["position"] for f in range(len(legs))],
                                   [legs.frame(f)["score"] for f in range(len(legs))])
@@ -841,6 +868,7 @@ class _Scorer:
             short_switches=MappingProxyType(short),
             leg_detection=MappingProxyType(legs_d), person_detection=MappingProxyType(people_d),
             occlusion=MappingProxyType(_occlusion(truth)), pipeline_seconds=self.seconds,
+            area=self.area,
         )  # fmt: skip
 
 
@@ -1001,6 +1029,45 @@ def _check(threshold, max_occlusion) -> tuple[float, float]:
     return float(threshold), float(max_occlusion)
 
 
+def _within(points: np.ndarray, area, grow: float) -> np.ndarray:
+    """Rows of ``points`` (K, 2) within ``area`` (x0, y0, x1, y1) grown by ``grow`` metres."""
+    x0, y0, x1, y1 = area
+    return ((points[:, 0] >= x0 - grow) & (points[:, 0] <= x1 + grow)
+            & (points[:, 1] >= y0 - grow) & (points[:, 1] <= y1 + grow))  # fmt: skip
+
+
+def _outside_hidden(centre: np.ndarray, status: np.ndarray, area) -> np.ndarray:
+    """``status`` with the people outside ``area`` (and not `OUT_OF_VIEW`) `HIDDEN`."""
+    out = ~_within(centre, area, 0.0) & (status != OUT_OF_VIEW)
+    return np.where(out, HIDDEN, status).astype(np.int8)
+
+
+def _keep_rows(table: FrameTable, keep: np.ndarray) -> FrameTable:
+    """The rows of ``table`` where ``keep``, frame by frame."""
+    counts = np.bincount(table.frame_index[keep], minlength=len(table))
+    return FrameTable(np.concatenate(([0], np.cumsum(counts))),
+                      {k: v[keep] for k, v in table.columns.items()})
+
+
+def _scored_area(area, world: Callable[[], worlds.WorldSpec]):
+    """``area`` checked: ``None``, ``"walls"`` (the bounds of ``world()``'s walls) or a box."""
+    if area is None:
+        return None
+    if isinstance(area, str):
+        if area != "walls":
+            raise ValueError(f"area must be None, 'walls' or (x0, y0, x1, y1), got {area!r}")
+        return tuple(float(v) for v in world().geometry().bounds)
+    try:
+        box = tuple(float(v) for v in area)
+    except (TypeError, ValueError):
+        raise ValueError(f"area must be None, 'walls' or (x0, y0, x1, y1), got {area!r}") from None
+    if len(box) != 4 or not all(map(math.isfinite, box)) or not (
+            box[0] < box[2] and box[1] < box[3]):
+        raise ValueError(f"area must be (x0, y0, x1, y1) with x0 < x1 and y0 < y1 metres, "
+                         f"got {area!r}")  # fmt: skip
+    return box
+
+
 def _map_mask(spec: worlds.WorldSpec) -> MapStaticMask:
     return MapStaticMask(map_from_world(spec).segments)
 
@@ -1020,7 +1087,8 @@ def _world_of(recording: Recording, spec) -> worlds.WorldSpec:
 def score_tracking(recording: Recording, *, params: PipelineParams | None = None,
                    threshold: float = 0.75, moving: bool | None = None,
                    max_occlusion: float = 1.0,
-                   spec: worlds.WorldSpec | None = None, tracker=None) -> TrackingReport:
+                   spec: worlds.WorldSpec | None = None, tracker=None,
+                   area="walls") -> TrackingReport:
     """Run the people pipeline over a recording's scans and score it against its people.
 
     Parameters
@@ -1038,7 +1106,14 @@ def score_tracking(recording: Recording, *, params: PipelineParams | None = None
     max_occlusion : float
         Longest occlusion kept in the ``"coast"`` ground truth, seconds, >= 0.
     spec : worlds.WorldSpec, optional
-        The world (for ``moving``); read from the recording's metadata when omitted.
+        The world (for ``moving`` and ``area="walls"``); read from the recording's metadata
+        when omitted.
+    area : "walls", tuple of 4 float or None
+        The scored area, ``(x0, y0, x1, y1)`` in the world frame, metres; ``"walls"``: the
+        bounding box of the world's walls (the hall's floor); ``None``: everywhere. People
+        outside it are don't care (as `HIDDEN`: a person walking outside, seen through an
+        open door, is not in the hall), confirmed tracks farther than ``threshold`` outside it
+        and leg and person detections farther than 0.5 m outside it are left out.
     tracker : object, optional
         A tracker to score instead of the pipeline (then ``params`` must be None), used
         as the pipeline is: ``tracker.update(scan)`` for a stationary sensor (tracks in the
@@ -1094,9 +1169,10 @@ def score_tracking(recording: Recording, *, params: PipelineParams | None = None
         world = _world_of(recording, spec)
         mount = Pose2D(*world.sensor_mount)
         mask = _map_mask(world)
+    box = _scored_area(area, lambda: _world_of(recording, spec))
     scorer = _Scorer(world=str(meta.get("world_name", "?")), sensor=str(sensor), params=params,
                      threshold=threshold, max_occlusion=max_occlusion, mask=mask,
-                     tracker=tracker)
+                     tracker=tracker, area=box)
     times = recording.times
     mid = (recording.beam_angles.size - 1) // 2
     for i in range(recording.num_scans):
@@ -1115,7 +1191,7 @@ def score_tracking(recording: Recording, *, params: PipelineParams | None = None
 
 def score_scenario(scenario: Scenario, *, params: PipelineParams | None = None,
                    threshold: float = 0.75, moving: bool | None = None,
-                   max_occlusion: float = 1.0,
+                   max_occlusion: float = 1.0, area="walls",
                    progress: Callable[[float], None] | None = None) -> TrackingReport:
     """Simulate a scenario and score the people pipeline on it as the scans come.
 
@@ -1126,7 +1202,7 @@ def score_scenario(scenario: Scenario, *, params: PipelineParams | None = None,
     ----------
     scenario : Scenario
         What to simulate (with a ``crowd``).
-    params, threshold, max_occlusion
+    params, threshold, max_occlusion, area
         As in `score_tracking`.
     moving : bool, optional
         As in `score_tracking`; by default ``not scenario.stationary``.
@@ -1146,7 +1222,8 @@ def score_scenario(scenario: Scenario, *, params: PipelineParams | None = None,
         raise ValueError("scenario has no crowd: there is nobody to track")
     scorer = _Scorer(world=sim.spec.name, sensor=sim.lidar.name, params=params,
                      threshold=threshold, max_occlusion=max_occlusion,
-                     mask=_map_mask(sim.spec) if moving else None)  # fmt: skip
+                     mask=_map_mask(sim.spec) if moving else None,
+                     area=_scored_area(area, lambda: sim.spec))  # fmt: skip
     states: deque[PeopleState] = deque([sim.crowd.truth()], maxlen=64)
     every = max(1, round(scenario.physics_rate / scenario.odometry_rate))
     knots: deque[tuple[float, Pose2D]] = deque([(sim.time, sim.odometry.pose)], maxlen=16)

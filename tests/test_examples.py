@@ -39,7 +39,7 @@ WRONG = {
         def icp(reference, current, guess):
             return guess
     """),
-    "tracker": ("no association: a detection's index is its id", "MOTA", """
+    "tracker": ("no association: a detection's index is its id", "ID switches", """
         class Tracker:
             def update(self, detections, stamp):
                 return [(k, x, y) for k, (x, y) in enumerate(detections.positions)]

@@ -12,7 +12,8 @@ least-squares solution of the linearised point-to-line distances::
     X_i = [u_ix, u_iy, u_i . perp(v_i - v_m)],   y_i = r_i - u_i . v_i,   b = (X^T X)^-1 X^T y
 
 with ``perp(x, y) = (-y, x)``. It is applied, the correspondences are found again, and so on
-until the correction falls below epsilon (Gauss-Newton on the point-to-line distances). Cox's
+until the correction falls below epsilon, or the correspondences come back to a set met
+before (a cycle; Gauss-Newton on the point-to-line distances). Cox's
 covariance of the correction is ``s^2 (X^T X)^-1`` with the residual variance
 ``s^2 = |y - X b|^2 / (n - 4)`` of the ``n`` matched points; it is carried over to the pose
 ``(x, y, theta)`` through the Jacobian of the rotation about ``v_m``.
@@ -481,6 +482,8 @@ def cox_match(scan, line_map, guess, params: CoxParams | None = None) -> MatchRe
     idx_arrays = (lm.index.grid, lm.index.cell_start, lm.index.cell_items)
     x, y, th = guess.x, guess.y, guess.theta
     converged = False
+    seen: set[bytes] = set()
+    last = b""
     it = 0
     for it in range(1, params.max_iterations + 1):
         c, s = math.cos(th), math.sin(th)
@@ -516,6 +519,15 @@ def cox_match(scan, line_map, guess, params: CoxParams | None = None) -> MatchRe
         if math.hypot(tx, ty) < params.epsilon_xy and abs(dth) < params.epsilon_theta:
             converged = True
             break
+        # A correspondence set met before, not in the last iteration: the iteration cycles
+        # (points toggling between two lines, at the precision of the data); stop there
+        # (the loop detection of CSM's ICP).
+        key = near.tobytes()
+        if key in seen and key != last:
+            converged = True
+            break
+        seen.add(key)
+        last = key
     resid = ym - xm @ b
     s2 = float(resid @ resid) / (n - 4)
     cov_n = s2 * _pinv(w, v, obs)

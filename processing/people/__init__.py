@@ -8,7 +8,8 @@ The stages, each usable on its own and all together in `StationaryPipeline`:
 * `detect_legs` (clusters of leg size and point count; centre from a circle fit);
 * `pair_legs` (two legs or one into person detections);
 * `PeopleTracker` (constant-velocity Kalman filters, chi-square gating, Hungarian
-  assignment, M-of-N confirmation, two leg sub-states per person);
+  assignment, M-of-N confirmation, two leg sub-states per person), with `line_of_sight`
+  (is the scan seeing through a track, or is it occluded?);
 * `learn_movement_graph` (the graph of paths people walk, with turning probabilities).
 """
 
@@ -25,9 +26,13 @@ from processing.people.movement_graph import (
 from processing.people.pairing import PairingParams, PersonDetections, pair_legs
 from processing.people.pipeline import PipelineOutput, PipelineParams, StationaryPipeline
 from processing.people.segmentation import Clusters, cluster_scan, group_consecutive
+from processing.people.sight import OCCLUDED, SEEN_THROUGH, UNKNOWN, line_of_sight
 from processing.people.tracker import PeopleTracker, Track, TrackerParams
 
 __all__ = [
+    "OCCLUDED",
+    "SEEN_THROUGH",
+    "UNKNOWN",
     "BackgroundModel",
     "BackgroundParams",
     "Clusters",
@@ -49,6 +54,7 @@ __all__ = [
     "detect_legs",
     "group_consecutive",
     "learn_movement_graph",
+    "line_of_sight",
     "pair_legs",
     "score_movement_graph",
 ]

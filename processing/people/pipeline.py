@@ -25,6 +25,7 @@ from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass, field
+from functools import partial
 
 import numpy as np
 
@@ -39,6 +40,7 @@ from processing.people.background import BackgroundModel, BackgroundParams
 from processing.people.legs import LegDetections, LegParams, detect_legs
 from processing.people.pairing import PairingParams, PersonDetections, pair_legs
 from processing.people.segmentation import Clusters, cluster_scan
+from processing.people.sight import line_of_sight
 from processing.people.tracker import PeopleTracker, Track, TrackerParams
 from processing.types import Pose2D, Scan
 
@@ -73,6 +75,10 @@ class PipelineParams:
         at the edge of something in front, a lone point somewhere between that and what is
         behind it, which would make a one-point "leg" trailing a person (the veiling effect;
         cf. the shadow filter of ROS ``laser_filters``).
+    sight_half_width, sight_margin : float
+        ``half_width`` and ``margin`` of the line of sight to the tracks
+        (`processing.people.sight.line_of_sight`), given to the tracker when its
+        ``max_seen_through`` is set, metres, > 0.
 
     Examples
     --------
@@ -87,6 +93,8 @@ class PipelineParams:
     tracker: TrackerParams = field(default_factory=TrackerParams)
     leg_association: bool = False
     drop_shadows: bool = False
+    sight_half_width: float = 0.3
+    sight_margin: float = 0.5
 
     def __post_init__(self) -> None:
         for name, cls in (("background", BackgroundParams), ("legs", LegParams),
@@ -94,8 +102,8 @@ class PipelineParams:
             v = getattr(self, name)
             if not isinstance(v, cls):
                 raise TypeError(f"{name} must be a {cls.__name__}, got {type(v).__name__}")
-        object.__setattr__(self, "cluster_max_dist",
-                           check_positive(self.cluster_max_dist, "cluster_max_dist"))  # fmt: skip
+        for name in ("cluster_max_dist", "sight_half_width", "sight_margin"):
+            object.__setattr__(self, name, check_positive(getattr(self, name), name))
         object.__setattr__(self, "leg_association",
                            check_bool(self.leg_association, "leg_association"))  # fmt: skip
         object.__setattr__(self, "drop_shadows",
@@ -248,10 +256,14 @@ class StationaryPipeline:
         clusters = cluster_scan(scan, fg, p.cluster_max_dist, pose=pose)
         legs = detect_legs(clusters, p.legs)
         people = pair_legs(legs, p.pairing)
+        sight = None
+        if p.tracker.max_seen_through is not None:
+            sight = partial(line_of_sight, scan, pose=pose, half_width=p.sight_half_width,
+                            margin=p.sight_margin)  # fmt: skip
         if p.leg_association:
-            tracks = tuple(self._tracker.update_legs(legs, scan.stamp, p.pairing))
+            tracks = tuple(self._tracker.update_legs(legs, scan.stamp, p.pairing, sight=sight))
         else:
-            tracks = tuple(self._tracker.update(people, scan.stamp))
+            tracks = tuple(self._tracker.update(people, scan.stamp, sight=sight))
         return PipelineOutput(scan.stamp, True, fg, clusters, legs, people, tracks)
 
     def _empty(self, scan: Scan, pose: Pose2D) -> PipelineOutput:

@@ -51,6 +51,7 @@ import numpy as np
 from scipy.optimize import linear_sum_assignment
 
 from processing.people._checks import (
+    check_bool,
     check_int,
     check_nonnegative,
     check_points,
@@ -61,6 +62,7 @@ from processing.people._checks import (
 )
 from processing.people.legs import LegDetections
 from processing.people.pairing import PairingParams, PersonDetections, pair_legs
+from processing.people.sight import SEEN_THROUGH
 
 __all__ = ["PeopleTracker", "Track", "TrackerParams"]
 
@@ -108,6 +110,15 @@ class TrackerParams:
         A newly confirmed track that continues a confirmed track deleted at most this long
         ago (within the gate of its prediction) takes the deleted track's id, seconds, >= 0
         (0: never; see `PeopleTracker` step 8).
+    max_seen_through : int or None
+        With a line of sight (the ``sight`` argument of the updates), a track is deleted
+        when, since its last detection, more than this many scans saw through its predicted
+        position (`processing.people.sight.SEEN_THROUGH`: the person is not there; the
+        negative evidence of Arras et al., ICRA 2008), >= 0; ``None``: not looked at.
+    confirmed_first : bool
+        In `PeopleTracker.update_legs`, assign the legs to the confirmed tracks first and
+        only the legs left over to the tentative ones (a track being born beside a person
+        cannot take that person's leg from its track).
     spawn_min_points : int
         In `PeopleTracker.update_legs`, only legs of at least this many points may start
         new tracks (>= 1); legs of fewer points only update tracks (a leg seen by a single
@@ -141,6 +152,8 @@ class TrackerParams:
     walking_speed: float = 0.3
     spawn_min_points: int = 1
     relink_time: float = 0.0
+    max_seen_through: int | None = None
+    confirmed_first: bool = False
 
     def __post_init__(self) -> None:
         for name in ("accel_noise", "measurement_sigma", "single_leg_sigma", "init_speed_sigma",
@@ -160,6 +173,11 @@ class TrackerParams:
         object.__setattr__(self, "spawn_min_points",
                            check_int(self.spawn_min_points, "spawn_min_points", 1))  # fmt: skip
         object.__setattr__(self, "max_misses", check_int(self.max_misses, "max_misses", 0))
+        object.__setattr__(self, "confirmed_first",
+                           check_bool(self.confirmed_first, "confirmed_first"))  # fmt: skip
+        if self.max_seen_through is not None:
+            object.__setattr__(self, "max_seen_through",
+                               check_int(self.max_seen_through, "max_seen_through", 0))  # fmt: skip
         d = check_nonnegative(self.spawn_min_distance, "spawn_min_distance")
         object.__setattr__(self, "spawn_min_distance", d)
 
@@ -259,6 +277,7 @@ class PeopleTracker:
         self._age = np.empty(0, dtype=np.int64)
         self._hits = np.empty(0, dtype=np.int64)
         self._misses = np.empty(0, dtype=np.int64)
+        self._free = np.empty(0, dtype=np.int64)
         self._last_x = np.empty((0, 4))
         self._last_P = np.empty((0, 4, 4))
         self._last_t = np.empty(0)
@@ -267,7 +286,7 @@ class PeopleTracker:
         self._stamp = -math.inf
 
     # ------------------------------------------------------------------------- the step
-    def update(self, detections, stamp: float) -> list[Track]:
+    def update(self, detections, stamp: float, *, sight=None) -> list[Track]:
         """Run one tracking step.
 
         Parameters
@@ -276,6 +295,11 @@ class PeopleTracker:
             This frame's person detections (positions in metres).
         stamp : float
             Time of the frame, seconds, not earlier than the previous one.
+        sight : callable, optional
+            ``sight(points) -> codes``: the line of sight of this frame's scan to the
+            predicted track positions ((T, 2) metres, the tracking frame) as
+            `processing.people.sight` codes (T,) (e.g. ``functools.partial(line_of_sight,
+            scan, pose=pose)``); used by ``max_seen_through``.
 
         Returns
         -------
@@ -285,12 +309,14 @@ class PeopleTracker:
         Raises
         ------
         ValueError
-            If ``stamp`` goes back in time or is not finite, or the detections are malformed.
+            If ``stamp`` goes back in time or is not finite, the detections are malformed,
+            or ``sight`` returns codes of the wrong shape.
         """
         det = detections
         if not isinstance(det, PersonDetections):
             det = PersonDetections.from_positions(det)
         self._advance(stamp)
+        view = self._view(sight)
         p = self._p
         z = det.positions
         rvar = np.where(det.n_legs >= 2, p.measurement_sigma**2, p.single_leg_sigma**2)
@@ -304,11 +330,11 @@ class PeopleTracker:
                 self._update_legs(t, det.legs[d])
         free = np.ones(z.shape[0], dtype=bool)
         free[cols] = False
-        self._finish(hit, det, np.flatnonzero(free))
+        self._finish(hit, det, np.flatnonzero(free), view)
         return self.tracks()
 
     def update_legs(self, legs, stamp: float, pairing: PairingParams | None = None,
-                    *, scores=None) -> list[Track]:
+                    *, scores=None, sight=None) -> list[Track]:
         """Run one tracking step on leg detections, associated to the tracks leg by leg.
 
         Each track can take up to two legs. The legs are assigned to the tracks jointly (the
@@ -338,6 +364,8 @@ class PeopleTracker:
             Pairing of the legs left over (defaults: ``PairingParams()``).
         scores : array_like, shape (L,), optional
             Leg scores for an array input (1 when omitted).
+        sight : callable, optional
+            The line of sight of this frame's scan, as in `update`.
 
         Returns
         -------
@@ -376,6 +404,7 @@ class PeopleTracker:
                 raise ValueError(f"scores must have shape ({pos.shape[0]},), got {s.shape}")
             starts = np.ones(pos.shape[0], dtype=bool)
         self._advance(stamp)
+        view = self._view(sight)
         p = self._p
         n_t = self._x.shape[0]
         owner = self._associate_legs(pos, pairing.max_pair_distance)
@@ -399,7 +428,7 @@ class PeopleTracker:
                 self._update_legs(t, lz)
         rest = np.flatnonzero((owner < 0) & starts)
         det = pair_legs(pos[rest], pairing, scores=s[rest])
-        self._finish(hit, det, np.arange(len(det)))
+        self._finish(hit, det, np.arange(len(det)), view)
         return self.tracks()
 
     def _advance(self, stamp) -> None:
@@ -410,6 +439,16 @@ class PeopleTracker:
         dt = 0.0 if math.isinf(self._stamp) else stamp - self._stamp
         self._stamp = stamp
         self._predict(dt)
+
+    def _view(self, sight) -> np.ndarray | None:
+        """Line-of-sight codes of the predicted tracks (``None`` without ``sight``)."""
+        if sight is None:
+            return None
+        n = self._x.shape[0]
+        view = np.asarray(sight(self._x[:, :2].copy()))
+        if view.shape != (n,):
+            raise ValueError(f"sight must return an array of shape ({n},), got {view.shape}")
+        return view
 
     def _associate_legs(self, pos: np.ndarray, max_pair: float) -> np.ndarray:
         """Track of each leg (-1: none) by the joint assignment of `update_legs`."""
@@ -435,14 +474,20 @@ class PeopleTracker:
               + s00[:, None] * y1 * y1) / det  # fmt: skip
         ok = np.repeat(d2 <= p.gate, 2, axis=0)  # (2 n_t, n_l): slot 2t + k is leg k of t
         cost = np.repeat(d2 + np.log(det), 2, axis=0)
-        if not ok.any():
-            return owner
-        big = 2.0 * min(2 * n_t, n_l) * (np.abs(cost[ok]).max() + 1.0) + 1.0
-        c = np.where(ok, cost, big)
-        rows, cols = linear_sum_assignment(c)
-        good = ok[rows, cols]
-        rows, cols = rows[good] // 2, cols[good]
-        owner[cols] = rows
+        rows_all = np.repeat(np.arange(n_t), 2)
+        stages = [np.ones(2 * n_t, dtype=bool)]
+        if p.confirmed_first:
+            conf = self._confirmed[rows_all]
+            stages = [conf, ~conf]
+        for stage in stages:
+            sel = ok & stage[:, None] & (owner < 0)[None, :]
+            if not sel.any():
+                continue
+            big = 2.0 * min(2 * n_t, n_l) * (np.abs(cost[sel]).max() + 1.0) + 1.0
+            r, c = linear_sum_assignment(np.where(sel, cost, big))
+            good = sel[r, c]
+            owner[c[good]] = rows_all[r[good]]
+        rows = owner[owner >= 0]
         # Two legs of one track too far apart: keep the likelier.
         for t in np.unique(rows).tolist():
             mine = np.flatnonzero(owner == t)
@@ -451,22 +496,27 @@ class PeopleTracker:
                 owner[drop] = -1
         return owner
 
-    def _finish(self, hit: np.ndarray, det: PersonDetections, free: np.ndarray) -> None:
-        """Counters, confirmation, deletion, and new tracks from the ``free`` detections."""
+    def _finish(self, hit: np.ndarray, det: PersonDetections, free: np.ndarray,
+                view: np.ndarray | None) -> None:
+        """Counters, confirmation, deletion, and new tracks from the ``free`` detections.
+
+        ``view``: the line-of-sight codes of the predicted tracks (or ``None``).
+        """
         p = self._p
         self._age += 1
         self._hits += hit
         self._misses = np.where(hit, 0, self._misses + 1)
+        if view is not None:
+            self._free = np.where(hit, 0, self._free + (view == SEEN_THROUGH))
         was = self._confirmed.copy()
         self._confirmed |= (self._hits >= p.confirm_hits) & (self._age <= p.confirm_window)
         if p.relink_time > 0:
             self._relink(np.flatnonzero(self._confirmed & ~was))
         pos_var = self._max_position_variance()
-        keep = np.where(
-            self._confirmed,
-            self._misses <= p.max_misses,
-            self._age < p.confirm_window,
-        ) & (pos_var <= p.max_position_sigma**2)
+        keep = np.where(self._confirmed, self._misses <= p.max_misses,
+                        self._age < p.confirm_window) & (pos_var <= p.max_position_sigma**2)
+        if view is not None and p.max_seen_through is not None:
+            keep &= self._free <= p.max_seen_through
         if p.relink_time > 0:
             gone = np.flatnonzero(~keep & self._confirmed)
             self._dead.extend((int(self._id[t]), self._stamp, self._last_x[t].copy(),
@@ -660,7 +710,7 @@ class PeopleTracker:
         if keep.all():
             return
         for name in ("_x", "_P", "_legs", "_lvar", "_id", "_confirmed", "_age", "_hits",
-                     "_misses", "_last_x", "_last_P", "_last_t"):  # fmt: skip
+                     "_misses", "_free", "_last_x", "_last_P", "_last_t"):  # fmt: skip
             setattr(self, name, getattr(self, name)[keep])
 
     def _spawn(self, det: PersonDetections, free: np.ndarray) -> None:
@@ -706,3 +756,4 @@ class PeopleTracker:
         self._age = np.concatenate((self._age, one))
         self._hits = np.concatenate((self._hits, one))
         self._misses = np.concatenate((self._misses, 0 * one))
+        self._free = np.concatenate((self._free, 0 * one))

@@ -354,7 +354,7 @@ def test_switching_a_stage_keeps_the_other_stages_random_numbers():
 )
 def test_readings_are_always_well_formed(seed, z, lam, legacy):
     w = np.array(z) / sum(z)
-    w[0] = 1.0 - w[1:].sum()
+    w[0] = max(1.0 - w[1:].sum(), 0.0)  # (1 - sum can round to -2e-16 when z[0] is 0)
     mix = BeamMixture(*[float(v) for v in w], lambda_short=lam)
     noise = NoiseSpec((mix, DROP, GaussianRange(0.01, 0.01), Quantization(0.01), BlindZone()),
                       legacy=legacy)

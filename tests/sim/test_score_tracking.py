@@ -78,7 +78,7 @@ def test_stationary_must_be_a_bool():
 
 def test_hall_crowd_follows_littles_law():
     c = hall_crowd(20)
-    assert c.initial == 20 and c.max_people == 40
+    assert c.initial == 20 and c.max_people == 80
     assert hall_crowd(5).arrival_rate < hall_crowd(10).arrival_rate < c.arrival_rate
     assert hall_crowd(10, arrival_rate=0.0).arrival_rate == 0.0
     with pytest.raises(ValueError, match="people must be a number > 0"):
@@ -227,11 +227,16 @@ def test_the_truth_is_taken_at_the_middle_beam_in_the_world_frame(report, record
     status = report.truth["status"]
     assert set(np.unique(status).tolist()) <= {VISIBLE, OCCLUDED, HIDDEN, OUT_OF_VIEW}
     seen = report.truth["leg_beams"].sum(axis=1) > 0
-    np.testing.assert_array_equal(seen, status == VISIBLE)
-    # Every tracked position lies inside the hall's bounds (tracks are in the world frame),
-    # give or take the coasting of a person who left by a door (the exits reach 1.8 m out).
+    c = report.truth["centre"]
+    x0, y0, x1, y1 = report.area
+    inside = (c[:, 0] >= x0) & (c[:, 0] <= x1) & (c[:, 1] >= y0) & (c[:, 1] <= y1)
+    # The scored area is the hall's floor: people outside (seen through a door) are HIDDEN.
+    assert report.area == worlds.load("hall").geometry().bounds == (0.0, 0.0, 20.0, 15.0)
+    np.testing.assert_array_equal(seen & inside, status == VISIBLE)
+    assert np.all(status[seen & ~inside] == HIDDEN) and (seen & ~inside).any()
+    # Tracks are in the world frame; those farther than the match distance outside are out.
     pos = report.tracks["position"]
-    assert pos.size and np.all((pos > -3.0) & (pos < 23.0))
+    assert pos.size and np.all((pos >= -0.75) & (pos <= [20.75, 15.75]))
 
 
 def test_tracks_and_truth_histories(report):
@@ -249,7 +254,8 @@ def test_evaluate_in_a_region_of_interest(report):
     assert report.evaluate("visible", max_range=1e6) == report.mot["visible"]
     strict = report.evaluate("visible", min_beams=4)
     assert strict.num_objects < report.mot["visible"].num_objects
-    assert strict.num_objects == int(np.sum(report.truth["leg_beams"].sum(axis=1) >= 4))
+    inside = report.truth["status"] != HIDDEN  # people outside the hall are HIDDEN
+    assert strict.num_objects == int(np.sum(inside & (report.truth["leg_beams"].sum(axis=1) >= 4)))
     assert report.evaluate("coast", min_beams=4).num_objects >= strict.num_objects
     with pytest.raises(ValueError, match="min_beams must be an int >= 1"):
         report.evaluate(min_beams=0)
@@ -314,3 +320,20 @@ def test_bad_arguments_are_refused(recording):
         score_scenario(recording)
     with pytest.raises(ValueError, match="no crowd"):
         score_scenario(HALL.replace(crowd=None))
+
+
+def test_the_scored_area(recording, report):
+    # Everywhere: every person with a measured beam is VISIBLE, wherever they are.
+    every = score_tracking(recording, params=SHORT, area=None)
+    assert every.area is None
+    seen = every.truth["leg_beams"].sum(axis=1) > 0
+    np.testing.assert_array_equal(seen, every.truth["status"] == VISIBLE)
+    assert every.mot["coast"].num_objects > report.mot["coast"].num_objects
+    # A box round the sensor's half of the hall scores fewer people still.
+    box = score_tracking(recording, params=SHORT, area=(0.0, 0.0, 10.0, 15.0))
+    assert box.area == (0.0, 0.0, 10.0, 15.0)
+    assert box.mot["coast"].num_objects < report.mot["coast"].num_objects
+    assert np.all(box.truth["centre"][box.truth["status"] == VISIBLE][:, 0] <= 10.0)
+    for bad in ("floor", (0.0, 0.0, 10.0), (5.0, 0.0, 1.0, 1.0), (0, 0, math.inf, 1), 3.0):
+        with pytest.raises(ValueError, match="area must be"):
+            score_tracking(recording, params=SHORT, area=bad)

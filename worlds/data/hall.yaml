@@ -35,17 +35,20 @@ obstacles:
   - {type: box, center: [10.0, 13.6], size: [3.0, 0.8]}    # reception desk
 
 regions:
-  # entering on one side of each door, leaving on the other
-  south_entry: {kind: entrance, type: rectangle, center: [9.5, -1.2], size: [1.0, 1.2]}
-  south_exit: {kind: exit, type: rectangle, center: [10.5, -1.2], size: [1.0, 1.2]}
-  west_entry: {kind: entrance, type: rectangle, center: [-1.0, 7.0], size: [1.2, 0.5]}
-  west_exit: {kind: exit, type: rectangle, center: [-1.0, 7.5], size: [1.2, 0.5]}
-  east_entry: {kind: entrance, type: rectangle, center: [21.0, 10.0], size: [1.2, 0.5]}
-  east_exit: {kind: exit, type: rectangle, center: [21.0, 9.5], size: [1.2, 0.5]}
-  north1_entry: {kind: entrance, type: rectangle, center: [4.5, 16.2], size: [0.5, 1.2]}
-  north1_exit: {kind: exit, type: rectangle, center: [5.0, 16.2], size: [0.5, 1.2]}
-  north2_entry: {kind: entrance, type: rectangle, center: [15.0, 16.2], size: [0.5, 1.2]}
-  north2_exit: {kind: exit, type: rectangle, center: [15.5, 16.2], size: [0.5, 1.2]}
+  # entering and leaving some 5-7 m outside each door, where the walls hide people from the
+  # stationary sensor (the north-west door's regions lie to its sides: the sensor looks
+  # straight out through it), so that people walk into view through the doors and out of
+  # it instead of appearing and vanishing in plain view
+  south_entry: {kind: entrance, type: rectangle, center: [9.5, -6.0], size: [1.0, 1.2]}
+  south_exit: {kind: exit, type: rectangle, center: [10.5, -6.0], size: [1.0, 1.2]}
+  west_entry: {kind: entrance, type: rectangle, center: [-7.0, 7.0], size: [1.2, 0.5]}
+  west_exit: {kind: exit, type: rectangle, center: [-7.0, 7.5], size: [1.2, 0.5]}
+  east_entry: {kind: entrance, type: rectangle, center: [26.0, 10.0], size: [1.2, 0.5]}
+  east_exit: {kind: exit, type: rectangle, center: [26.0, 9.5], size: [1.2, 0.5]}
+  north1_entry: {kind: entrance, type: rectangle, center: [1.0, 21.0], size: [1.2, 0.5]}
+  north1_exit: {kind: exit, type: rectangle, center: [8.5, 21.0], size: [1.2, 0.5]}
+  north2_entry: {kind: entrance, type: rectangle, center: [15.0, 21.0], size: [0.5, 1.2]}
+  north2_exit: {kind: exit, type: rectangle, center: [15.5, 21.0], size: [0.5, 1.2]}
   lobby: {kind: spawn, type: rectangle, center: [10.0, 9.2], size: [2.0, 1.2]}
   reception: {kind: goal, type: rectangle, center: [10.0, 12.6], size: [1.2, 0.4]}
 
@@ -60,16 +63,29 @@ sensor_mount: {x: 0.0, y: 0.0, theta: 0.0}
 route_graph:
   clearance: 0.3
   nodes:
-    S_in: {position: [9.5, -1.2], kind: entrance, region: south_entry}
-    S_out: {position: [10.5, -1.2], kind: exit, region: south_exit}
-    W_in: {position: [-1.0, 7.0], kind: entrance, region: west_entry}
-    W_out: {position: [-1.0, 7.5], kind: exit, region: west_exit}
-    E_in: {position: [21.0, 10.0], kind: entrance, region: east_entry}
-    E_out: {position: [21.0, 9.5], kind: exit, region: east_exit}
-    N1_in: {position: [4.5, 16.2], kind: entrance, region: north1_entry}
-    N1_out: {position: [5.0, 16.2], kind: exit, region: north1_exit}
-    N2_in: {position: [15.0, 16.2], kind: entrance, region: north2_entry}
-    N2_out: {position: [15.5, 16.2], kind: exit, region: north2_exit}
+    S_in: {position: [9.5, -6.0], kind: entrance, region: south_entry}
+    S_out: {position: [10.5, -6.0], kind: exit, region: south_exit}
+    W_in: {position: [-7.0, 7.0], kind: entrance, region: west_entry}
+    W_out: {position: [-7.0, 7.5], kind: exit, region: west_exit}
+    E_in: {position: [26.0, 10.0], kind: entrance, region: east_entry}
+    E_out: {position: [26.0, 9.5], kind: exit, region: east_exit}
+    N1_in: {position: [1.0, 21.0], kind: entrance, region: north1_entry}
+    N1_out: {position: [8.5, 21.0], kind: exit, region: north1_exit}
+    N2_in: {position: [15.0, 21.0], kind: entrance, region: north2_entry}
+    N2_out: {position: [15.5, 21.0], kind: exit, region: north2_exit}
+    # just outside each door (and 6 m out from the north-west door, in line with it)
+    s_in_o: {position: [9.5, -1.2], kind: waypoint}
+    s_out_o: {position: [10.5, -1.2], kind: waypoint}
+    w_in_o: {position: [-1.2, 7.0], kind: waypoint}
+    w_out_o: {position: [-1.2, 7.5], kind: waypoint}
+    e_in_o: {position: [21.2, 10.0], kind: waypoint}
+    e_out_o: {position: [21.2, 9.5], kind: waypoint}
+    n1_in_f: {position: [4.5, 21.0], kind: waypoint}
+    n1_out_f: {position: [5.0, 21.0], kind: waypoint}
+    n1_in_o: {position: [4.5, 16.2], kind: waypoint}
+    n1_out_o: {position: [5.0, 16.2], kind: waypoint}
+    n2_in_o: {position: [15.0, 16.2], kind: waypoint}
+    n2_out_o: {position: [15.5, 16.2], kind: waypoint}
     # just inside each door
     s_in: {position: [9.5, 1.5], kind: waypoint}
     s_out: {position: [10.5, 1.5], kind: waypoint}
@@ -84,26 +100,38 @@ route_graph:
     hub: {position: [10.0, 7.5], kind: junction}
     desk: {position: [10.0, 12.6], kind: waypoint}
   edges:
-    - [S_in, s_in]
+    - [S_in, s_in_o]
+    - [s_in_o, s_in]
     - [s_in, hub]
     - [hub, s_out]
-    - [s_out, S_out]
-    - [W_in, w_in]
+    - [s_out, s_out_o]
+    - [s_out_o, S_out]
+    - [W_in, w_in_o]
+    - [w_in_o, w_in]
     - [w_in, hub]
     - [hub, w_out]
-    - [w_out, W_out]
-    - [E_in, e_in]
+    - [w_out, w_out_o]
+    - [w_out_o, W_out]
+    - [E_in, e_in_o]
+    - [e_in_o, e_in]
     - [e_in, hub]
     - [hub, e_out]
-    - [e_out, E_out]
-    - [N1_in, n1_in]
+    - [e_out, e_out_o]
+    - [e_out_o, E_out]
+    - [N1_in, n1_in_f]
+    - [n1_in_f, n1_in_o]
+    - [n1_in_o, n1_in]
     - [n1_in, hub]
     - [hub, n1_out]
-    - [n1_out, N1_out]
-    - [N2_in, n2_in]
+    - [n1_out, n1_out_o]
+    - [n1_out_o, n1_out_f]
+    - [n1_out_f, N1_out]
+    - [N2_in, n2_in_o]
+    - [n2_in_o, n2_in]
     - [n2_in, hub]
     - [hub, n2_out]
-    - [n2_out, N2_out]
+    - [n2_out, n2_out_o]
+    - [n2_out_o, N2_out]
     - [hub, desk]
     - [desk, hub]
   branch:

@@ -66,6 +66,16 @@ def test_cox_converges_to_the_true_pose_from_a_perturbed_guess(dx, dy, dth, seed
     assert np.all(np.abs(e[:2]) < 0.01) and abs(e[2]) < 0.005
 
 
+def test_cox_stops_when_its_correspondences_cycle():
+    # Found by hypothesis: from this guess two points toggle between two lines for ever, at
+    # the precision of the data; the loop is detected instead of running to max_iterations.
+    scan = scan_at(ROOM, TRUTH, np.random.default_rng(141), sigma=0.01)
+    res = cox_match(scan, LINES, Pose2D(TRUTH.x, TRUTH.y + 0.125, TRUTH.theta + 0.0625))
+    assert res.status == "converged" and res.iterations < 10
+    e = _err(res.pose, TRUTH)
+    assert np.all(np.abs(e[:2]) < 0.01) and abs(e[2]) < 0.005
+
+
 def test_cox_covariance_matches_the_spread_of_the_estimates():
     rng = np.random.default_rng(11)
     errs, covs = [], []

@@ -200,3 +200,25 @@ def test_pipeline_with_leg_association_tracks_a_walker():
         out = pipe.update(scan(r, 0.3 + 0.1 * k))
     assert len(out.people) == 1 and out.people.n_legs.tolist() == [2]
     assert len(out.confirmed) == 1
+
+
+@pytest.mark.parametrize("first", [False, True])
+def test_confirmed_tracks_take_their_legs_first(first):
+    params = TrackerParams(confirm_hits=3, confirm_window=4, spawn_min_distance=0.3,
+                           confirmed_first=first)
+    tr = PeopleTracker(params)
+    for k in range(4):  # a person standing at the origin: a confirmed track
+        tracks = tr.update_legs([[0.0, 0.1], [0.0, -0.1]], 0.1 * k)
+    # Someone arrives 0.6 m away and is seen with both legs once: a tentative track.
+    tracks = tr.update_legs([[0.0, 0.1], [0.0, -0.1], [0.6, 0.1], [0.6, -0.1]], 0.4)
+    assert [t.confirmed for t in tracks] == [True, False]
+    # Next scan: the person's left leg is hidden, a leg between them is nearer the newcomer.
+    tracks = tr.update_legs([[0.0, -0.1], [0.4, 0.1], [0.6, -0.1]], 0.5)
+    old, new = tracks
+    assert old.misses == new.misses == 0
+    # The leg at x = 0.4 pulled the tracks; by default it goes to the newcomer (cheaper),
+    # with confirmed_first to the confirmed track, which can take two legs.
+    if first:
+        assert old.position[0] > 0.1 and new.position[0] > 0.55
+    else:
+        assert old.position[0] < 0.05 and new.position[0] < 0.6
