@@ -42,7 +42,15 @@ Findings on ``hall`` (10 people, seeds 0-1, 90 s; before the fixes, default nois
 146 switches were rebirths (40 of them after the person had no detection for 3 of the 5 last
 scans: mostly people 6-11 m away whose legs returned one clean beam, the mixed pixels taking
 the edge beams), 39 swaps, 42 drifts; of the false positives, most were one-beam flicker of
-the glass facade (a "no return" background) and mixed pixels trailing people.
+the glass facade (a "no return" background) and mixed pixels trailing people. Later, with
+the people arriving in view (seeds 0-1, 90 s): of the false positives, 63-86 % were tracks
+once matched to a person, coasting after it left or lost it (a fifth after the person had
+vanished at an exit in plain view); of the misses, half were near the entrances and exits,
+and a third of the visible legs that went undetected were cut from the foreground by the
+neighbouring-beam rule (``BackgroundParams.edge_beams``). With perfect leg detections (every
+visible leg, 4 cm noise; one-beam legs may start tracks) the tracker reached MOTA 0.96 after
+the fixes (0.89-0.92 before), yet still 21-31 switches in 80 s: swaps of people walking side
+by side or crossing within a metre.
 
 Run: ``.venv/bin/python benchmarks/tracking_errors.py [--seeds 0 1] [--duration 90]
 [--noise 0]``.

@@ -6,7 +6,8 @@ the scans; the scores come from the simulator's ground truth. Printed:
 
 1. **hall, 10 people, default noise** (`TRACKING_SCENARIO`: a stationary SICK TiM571 at the
    hall's robot start, on the south-west pillar looking north-east, 5 simulated minutes per
-   run, several seeds, medians): CLEAR MOT for
+   run, several seeds, medians; the people in the hall are scored, those outside its walls
+   are don't care): CLEAR MOT for
    both ground-truth variants, leg and person detection AP at 0.3 m and 0.5 m, and the goals
    (MOTA >= 0.90, MOTP <= 0.10 m, at most one identity switch per 5 minutes);
 2. the same for stricter ground truths, which show where the sensor's resolution ends:

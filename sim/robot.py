@@ -207,6 +207,10 @@ class Robot:
         Robot id reported to the sensor (`moving_circles`), >= 0.
     reflectivity : float
         Surface reflectivity of the footprint in [0, 1].
+    fixed : bool
+        A fixed robot (a stationary sensor on its stand): a kinematic body that nothing can
+        push (people bumping into it are stopped instead, as by a wall) and that cannot be
+        commanded to move. A driven robot is a dynamic body, which contacts can push.
 
     Attributes
     ----------
@@ -241,6 +245,7 @@ class Robot:
         *,
         ident: int = 0,
         reflectivity: float = 0.5,
+        fixed: bool = False,
     ) -> None:
         if not isinstance(space, pymunk.Space):
             raise TypeError(f"space must be a pymunk.Space, got {type(space).__name__}")
@@ -268,12 +273,18 @@ class Robot:
         self.spec = spec
         self.ident = ident
         self.reflectivity = refl
-        self.body = pymunk.Body(spec.mass, spec.moment)
+        if not isinstance(fixed, bool | np.bool_):
+            raise TypeError(f"fixed must be a bool, got {fixed!r}")
+        self.fixed = bool(fixed)
+        if self.fixed:
+            self.body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        else:
+            self.body = pymunk.Body(spec.mass, spec.moment)
+            self.body.velocity_func = self._drive
         self.shape = pymunk.Circle(self.body, spec.radius)
         self.shape.filter = shape_filter
         self.shape.friction = 0.0
         self.shape.elasticity = 0.0
-        self.body.velocity_func = self._drive
         self._space = space
         self._place(start)
         space.add(self.body, self.shape)
@@ -376,8 +387,17 @@ class Robot:
             Forward speed, m/s (negative drives backwards).
         w : float
             Turn rate, rad/s (positive is counter-clockwise).
+
+        Raises
+        ------
+        ScenarioError
+            If the robot is ``fixed`` and the command is not to stand still.
         """
-        self._cmd_v, self._cmd_w = self.spec.saturate(_finite(v, "v"), _finite(w, "w"))
+        v, w = _finite(v, "v"), _finite(w, "w")
+        if self.fixed and (v != 0.0 or w != 0.0):
+            raise ScenarioError(f"a fixed robot (a stationary sensor) cannot move: got v={v}, "
+                                f"w={w}")  # fmt: skip
+        self._cmd_v, self._cmd_w = self.spec.saturate(v, w)
 
     def pre_step(self, dt: float) -> None:
         """Choose this step's velocity: the command approached at the acceleration limits.

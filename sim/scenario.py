@@ -85,7 +85,7 @@ class Scenario:
         the seed's own ``people`` stream.
     stationary : bool
         A stationary sensor: the robot stays at the world's start pose (the autopilot is
-        off and every step commands a standstill).
+        off and the robot is ``fixed``: people bumping into it cannot push it away).
     """
 
     world: Any = "office"
@@ -269,7 +269,7 @@ class Simulation:
         start = Pose2D(*self.spec.robot.start)
         self.robot = Robot(
             self.world.space, start,
-            self.world.robot_filter(0), scenario.robot, ident=0,
+            self.world.robot_filter(0), scenario.robot, ident=0, fixed=scenario.stationary,
         )  # fmt: skip
         self.world.add(self.robot)
         self.crowd = (

@@ -23,7 +23,15 @@ enough for two beams per leg. (The first mount, in the hall's north-west corner,
 people 9-17 m away with a single measured beam per leg, which no leg detector can tell from
 clutter, and 41 % of the person-scans fully occluded by people nearer the corner: MOTA 0.39
 there against 0.75 from the pillar, medians of 5 seeds. `TrackingReport.evaluate` scores
-stricter ground truths that show such limits.)
+stricter ground truths that show such limits.) People enter and leave the world 5-7 m
+outside the doors, where the walls hide them from the sensor: they walk into its view
+through a door and out of it, as people do, instead of appearing (standing, in a column)
+and vanishing in plain view 1.2 m outside a door, as they first did: within 2.5 m of an
+entrance or exit were then 43-62 % of the misses and 26-47 % of the false positives.
+
+The scored area is the hall's floor (``area="walls"``: the bounding box of the world's
+walls): people outside it, walking to or from a door and seen through it, are don't care,
+as the ignore regions of MOTChallenge are; ``area=None`` scores everybody in view.
 
 The pipeline's parameters are `TRACKING_PARAMS` (tuned on simulated hall runs; the reasons
 are given there).
@@ -230,9 +238,9 @@ TRACKING_SCENARIO = Scenario(
 #:   "no return" background each of its returns was a foreground point, a one-beam "leg"
 #:   10-11 m away, and the largest source of false tracks); each beam is judged on its own
 #:   (``edge_beams=0``: requiring a reading to be in front of its neighbours' background
-#:   too, against the mixed pixels at the depth edges of pillars and the desk, lost 4 % of
-#:   the visible legs, those just in front of something or beside a person: MOTA 0.845
-#:   against 0.880, hall, seeds 0-3, 90 s);
+#:   too, against the mixed pixels at the depth edges of pillars and the desk, lost 3-4 %
+#:   of the visible legs, most of them farther than 6 m: MOTA 0.845 against 0.880, hall,
+#:   seeds 0-3, 90 s);
 #: * foreground: lone mixed pixels behind a nearer neighbouring reading are dropped
 #:   (``drop_shadows``: the edge beams of a leg return ranges between the leg and the wall
 #:   behind it, which made one-point "legs" trailing people);

@@ -407,3 +407,26 @@ def test_moving_circles_describe_the_footprint():
     assert mc.kind.tolist() == [world.HitKind.ROBOT]
     assert mc.ident.tolist() == [2] and mc.part.tolist() == [-1]
     assert mc.reflectivity.tolist() == [0.9]
+
+
+def test_a_fixed_robot_stands_where_it_was_put():
+    space = pymunk.Space()
+    space.collision_slop = 1e-3
+    robot = Robot(space, Pose2D(0.0, 0.0, 0.5), pymunk.ShapeFilter(), fixed=True)
+    # A heavy body thrown at it is stopped (elasticity 0); the robot does not move.
+    ball = pymunk.Body(80.0, math.inf)
+    ball.position = (-1.0, 0.0)
+    ball.velocity = (3.0, 0.0)
+    space.add(ball, pymunk.Circle(ball, 0.25))
+    for _ in range(200):
+        robot.command(0.0, 0.0)
+        robot.pre_step(PHYSICS_DT)
+        space.step(PHYSICS_DT)
+        robot.post_step(PHYSICS_DT)
+    assert robot.pose == Pose2D(0.0, 0.0, 0.5) and robot.collision_count == 1
+    assert abs(ball.velocity.x) < 1e-9  # stopped, as by a wall
+    assert ball.position.x < -(0.25 + robot.spec.radius) + 2e-3
+    with pytest.raises(ScenarioError, match="a fixed robot .* cannot move"):
+        robot.command(0.1, 0.0)
+    with pytest.raises(TypeError, match="fixed must be a bool"):
+        Robot(space, Pose2D(0.0, 0.0, 0.0), pymunk.ShapeFilter(), fixed="yes")
