@@ -23,7 +23,7 @@ enough for two beams per leg. (The first mount, in the hall's north-west corner,
 people 9-17 m away with a single measured beam per leg, which no leg detector can tell from
 clutter, and 41 % of the person-scans fully occluded by people nearer the corner: MOTA 0.39
 there against 0.75 from the pillar, medians of 5 seeds. `TrackingReport.evaluate` scores
-stricter ground truths that show such limits.) People enter and leave the world 5-7 m
+stricter ground truths that show such limits.) People enter and leave the world 5-8 m
 outside the doors, where the walls hide them from the sensor: they walk into its view
 through a door and out of it, as people do, instead of appearing (standing, in a column)
 and vanishing in plain view 1.2 m outside a door, as they first did: within 2.5 m of an
@@ -182,11 +182,11 @@ TRACKING_SENSOR = "sick_tim571"
 #: Mean time a person spends inside ``hall``'s walls with the default behaviour mix,
 #: ``a + b * people`` seconds for ``people`` present there on average (Little's law, people
 #: inside over arrival rate, measured over 300 s runs, the first 60 s left out, of seeds 0-7
-#: at 0.15-0.9 arrivals per second, 3 to 26 people inside: stands of 20-90 s are in it, and
+#: at 0.15-0.9 arrivals per second, 3 to 29 people inside: stands of 20-90 s are in it, and
 #: crowds walk slower; the walks outside, from the entrances to the doors and from the doors
 #: to the exits, are not). ``arrival_rate = people / stay`` keeps about ``people`` in the
 #: hall; single 5-minute runs vary by about +-30 %.
-HALL_STAY = (19.6, 0.38)
+HALL_STAY = (20.9, 0.38)
 
 
 def hall_crowd(people: float = 10.0, **changes) -> CrowdSpec:
@@ -207,7 +207,7 @@ def hall_crowd(people: float = 10.0, **changes) -> CrowdSpec:
     --------
     >>> c = hall_crowd(10)
     >>> c.initial, round(c.arrival_rate, 3), c.max_people
-    (10, 0.427, 40)
+    (10, 0.405, 40)
     """
     if isinstance(people, bool) or not isinstance(people, int | float) or not people > 0:
         raise ValueError(f"people must be a number > 0, got {people!r}")
@@ -239,8 +239,8 @@ TRACKING_SCENARIO = Scenario(
 #:   10-11 m away, and the largest source of false tracks); each beam is judged on its own
 #:   (``edge_beams=0``: requiring a reading to be in front of its neighbours' background
 #:   too, against the mixed pixels at the depth edges of pillars and the desk, lost 3-4 %
-#:   of the visible legs, most of them farther than 6 m: MOTA 0.845 against 0.880, hall,
-#:   seeds 0-3, 90 s);
+#:   of the visible legs, most of them farther than 6 m: MOTA 0.853 against 0.875, hall,
+#:   seeds 0-3, 90 s, the other settings as here);
 #: * foreground: lone mixed pixels behind a nearer neighbouring reading are dropped
 #:   (``drop_shadows``: the edge beams of a leg return ranges between the leg and the wall
 #:   behind it, which made one-point "legs" trailing people);
@@ -268,11 +268,12 @@ TRACKING_SCENARIO = Scenario(
 #:   returns from 0.5 m or more beyond it) for more than one scan since its last detection
 #:   is deleted (``max_seen_through``): most false positives were tracks left behind by
 #:   their person, coasting in plain view; with that, a track may coast 15 scans (1 s,
-#:   ``max_misses``) through an occlusion instead of 10 (MOTA 0.845 against 0.793, hall,
-#:   seeds 0-3, 90 s);
+#:   ``max_misses``) through an occlusion instead of 10 (MOTA 0.875 against 0.826, false
+#:   positives 1,408 against 3,311, hall, seeds 0-3, 90 s);
 #: * the legs go to the confirmed tracks first, the tentative ones get what is left
 #:   (``confirmed_first``: a track being born beside a person took legs from that person's
-#:   track; 8 % fewer switches, IDF1 0.778 against 0.762, MOTA 0.877 against 0.880).
+#:   track; 166 switches against 187, 1,408 false positives against 1,906, MOTA 0.875
+#:   against 0.866, IDF1 0.721 against 0.732).
 TRACKING_PARAMS = PipelineParams(
     background=BackgroundParams(train_scans=150, adopt_fraction=0.1, min_return_fraction=0.03),
     legs=LegParams(min_points=1, count_factor=4.0),

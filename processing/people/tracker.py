@@ -24,7 +24,9 @@ Per frame (`PeopleTracker.update`):
    detections within its first ``confirm_window`` frames, else it is deleted;
 6. **deletion**: a confirmed track is deleted after more than ``max_misses`` frames in a row
    without a detection, or when the standard deviation of its position along its worst axis
-   exceeds ``max_position_sigma``;
+   exceeds ``max_position_sigma``; with a line of sight (``sight``, `processing.people.sight`),
+   any track is deleted once the scan has seen through its predicted position in more than
+   ``max_seen_through`` frames since its last detection;
 7. detections left over start new (tentative) tracks, unless they lie within
    ``spawn_min_distance`` of an existing track;
 8. **relinking** (with ``relink_time > 0``): a track confirmed in this frame that lies

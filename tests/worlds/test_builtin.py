@@ -160,3 +160,31 @@ def test_readme_example_loads_and_uses_every_key():
                 "sensor_mount:", "route_graph:", "clearance:", "branch:", "material:",
                 "theta_deg:", "theta:", "closed:", "loop:", "footprint_radius:", "region:"):
         assert key in example, key
+
+
+def _blocked(a, b, segments) -> bool:
+    """Whether the segment a-b crosses one of ``segments`` (M, 4)."""
+    p, r = np.asarray(a, float), np.asarray(b, float) - np.asarray(a, float)
+    q, s = segments[:, :2], segments[:, 2:] - segments[:, :2]
+    den = r[0] * s[:, 1] - r[1] * s[:, 0]
+    qp = q - p
+    with np.errstate(divide="ignore", invalid="ignore"):
+        t = (qp[:, 0] * s[:, 1] - qp[:, 1] * s[:, 0]) / den
+        u = (qp[:, 0] * r[1] - qp[:, 1] * r[0]) / den
+    return bool(np.any((den != 0) & (t > 0) & (t < 1) & (u >= 0) & (u <= 1)))
+
+
+def test_hall_people_enter_and_leave_out_of_the_sensors_sight():
+    # People appear and vanish at the entrance and exit regions: the walls must hide every
+    # corner of them from the stationary sensor at the robot start (they walk into view).
+    spec = worlds.load("hall")
+    walls = spec.geometry().segments
+    start = (spec.robot.start.x, spec.robot.start.y)
+    ends = [r for r in spec.regions.values() if r.kind in ("entrance", "exit")]
+    assert len(ends) == 10
+    for region in ends:
+        pts = np.array(region.points)
+        for corner in (*pts, pts.mean(axis=0)):
+            assert _blocked(start, corner, walls), (region, corner)
+    # ...while the old regions, 1.2 m outside the doors, were in plain view.
+    assert not _blocked(start, (9.5, -1.2), walls) and not _blocked(start, (-1.0, 7.0), walls)

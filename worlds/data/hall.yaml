@@ -35,12 +35,12 @@ obstacles:
   - {type: box, center: [10.0, 13.6], size: [3.0, 0.8]}    # reception desk
 
 regions:
-  # entering and leaving some 5-7 m outside each door, where the walls hide people from the
+  # entering and leaving some 5-8 m outside each door, where the walls hide people from the
   # stationary sensor (the north-west door's regions lie to its sides: the sensor looks
   # straight out through it), so that people walk into view through the doors and out of
   # it instead of appearing and vanishing in plain view
-  south_entry: {kind: entrance, type: rectangle, center: [9.5, -6.0], size: [1.0, 1.2]}
-  south_exit: {kind: exit, type: rectangle, center: [10.5, -6.0], size: [1.0, 1.2]}
+  south_entry: {kind: entrance, type: rectangle, center: [9.5, -7.5], size: [1.0, 1.2]}
+  south_exit: {kind: exit, type: rectangle, center: [10.5, -7.5], size: [1.0, 1.2]}
   west_entry: {kind: entrance, type: rectangle, center: [-7.0, 7.0], size: [1.2, 0.5]}
   west_exit: {kind: exit, type: rectangle, center: [-7.0, 7.5], size: [1.2, 0.5]}
   east_entry: {kind: entrance, type: rectangle, center: [26.0, 10.0], size: [1.2, 0.5]}
@@ -63,8 +63,8 @@ sensor_mount: {x: 0.0, y: 0.0, theta: 0.0}
 route_graph:
   clearance: 0.3
   nodes:
-    S_in: {position: [9.5, -6.0], kind: entrance, region: south_entry}
-    S_out: {position: [10.5, -6.0], kind: exit, region: south_exit}
+    S_in: {position: [9.5, -7.5], kind: entrance, region: south_entry}
+    S_out: {position: [10.5, -7.5], kind: exit, region: south_exit}
     W_in: {position: [-7.0, 7.0], kind: entrance, region: west_entry}
     W_out: {position: [-7.0, 7.5], kind: exit, region: west_exit}
     E_in: {position: [26.0, 10.0], kind: entrance, region: east_entry}
