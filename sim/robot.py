@@ -215,6 +215,7 @@ class Robot:
     Attributes
     ----------
     spec : RobotSpec
+    fixed : bool
     body : pymunk.Body
     shape : pymunk.Circle
     ident : int

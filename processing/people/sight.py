@@ -3,12 +3,12 @@
 A track that gets no detection in a scan is either **occluded** (something nearer to the
 sensor stands in the line of sight) or in plain view of the laser, which then **sees
 through** the place where the person should be (every beam towards it returns from farther
-away, or not at all): negative evidence that the person is not there. Trackers use the
-difference to coast through occlusions and to drop tracks that stand in free space (the
+away, or not at all): negative evidence that the person is not there. `PeopleTracker`
+deletes a track the scan keeps seeing through (``TrackerParams.max_seen_through``), the
 occlusion reasoning of K. O. Arras, S. Grzonka, M. Luber and W. Burgard, "Efficient people
 tracking in laser range data using a multi-hypothesis leg-tracker with adaptive occlusion
-probabilities", ICRA 2008, where a track's detection probability is lowered when the scan
-shows it occluded).
+probabilities", ICRA 2008 (a track's detection probability is lowered when the scan shows
+it occluded, so that only a track in plain view is penalised for a missed detection).
 
 `line_of_sight` classifies points (track positions) against one scan. The beams looked at
 are those whose bearing lies within ``half_width`` metres (sideways, at the point's range)
