@@ -377,7 +377,8 @@ class PeopleTracker:
         Raises
         ------
         ValueError
-            If ``stamp`` goes back in time or is not finite, or the legs are malformed.
+            If ``stamp`` goes back in time or is not finite, the legs are malformed, or
+            ``sight`` returns codes of the wrong shape.
 
         Examples
         --------
