@@ -43,7 +43,7 @@ nothing is timed against a peer here (``benchmarks/people.py`` times the MOT met
 py-motmetrics when it is installed).
 
 Runs are spread over two processes (episodes in parallel); the speed is measured afterwards in
-this process alone. Run: ``.venv/bin/python benchmarks/tracking_sim.py`` (25 minutes or more;
+this process alone. Run: ``.venv/bin/python benchmarks/tracking_sim.py`` (about 8 minutes;
 ``--quick``: 1-minute runs, 2 seeds, 5-minute junction runs).
 """
 
