@@ -230,6 +230,18 @@ class Track:
     misses: int
 
 
+def _gated_assignment(cost: np.ndarray, ok: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Rows and columns of the cheapest assignment using only the allowed (``ok``) pairs."""
+    empty = np.empty(0, dtype=np.int64)
+    if not ok.any():
+        return empty, empty
+    # Forbidden pairs cost more than any assignment of allowed ones (cf. a big-M method).
+    big = 2.0 * min(ok.shape) * (np.abs(cost[ok]).max() + 1.0) + 1.0
+    rows, cols = linear_sum_assignment(np.where(ok, cost, big))
+    good = ok[rows, cols]
+    return rows[good].astype(np.int64), cols[good].astype(np.int64)
+
+
 class PeopleTracker:
     """Multi-target tracker of people from per-frame person detections.
 
@@ -483,13 +495,8 @@ class PeopleTracker:
             conf = self._confirmed[rows_all]
             stages = [conf, ~conf]
         for stage in stages:
-            sel = ok & stage[:, None] & (owner < 0)[None, :]
-            if not sel.any():
-                continue
-            big = 2.0 * min(2 * n_t, n_l) * (np.abs(cost[sel]).max() + 1.0) + 1.0
-            r, c = linear_sum_assignment(np.where(sel, cost, big))
-            good = sel[r, c]
-            owner[c[good]] = rows_all[r[good]]
+            r, c = _gated_assignment(cost, ok & stage[:, None] & (owner < 0)[None, :])
+            owner[c] = rows_all[r]
         rows = owner[owner >= 0]
         # Two legs of one track too far apart: keep the likelier.
         for t in np.unique(rows).tolist():
@@ -625,14 +632,7 @@ class PeopleTracker:
         det = s00 * s11 - s01 * s01
         d2 = (s11 * y0 * y0 - 2.0 * s01 * y0 * y1 + s00 * y1 * y1) / det
         cost = d2 + np.log(det)
-        ok = d2 <= self._p.gate
-        if not ok.any():
-            return empty, empty
-        # Forbidden pairs cost more than any assignment of allowed ones (cf. a big-M method).
-        big = 2.0 * min(n_t, n_d) * (np.abs(cost[ok]).max() + 1.0) + 1.0
-        rows, cols = linear_sum_assignment(np.where(ok, cost, big))
-        good = ok[rows, cols]
-        return rows[good].astype(np.int64), cols[good].astype(np.int64)
+        return _gated_assignment(cost, d2 <= self._p.gate)
 
     def _kalman_update(self, rows: np.ndarray, z: np.ndarray, rvar: np.ndarray) -> None:
         x = self._x[rows]

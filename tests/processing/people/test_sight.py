@@ -54,9 +54,9 @@ def test_no_return_is_seen_through_and_bad_readings_are_unknown():
     scan = Scan.uniform(-math.pi / 2, INC, ranges)
     assert line_of_sight(scan, [[0.0, 4.0], [4.0, 0.0], [0.0, -4.0]]).tolist() == [
         SEEN_THROUGH, UNKNOWN, OCCLUDED]
-    far = line_of_sight(scan, [[0.0, scan.range_max + 1.0]]) if math.isfinite(
-        scan.range_max) else np.array([UNKNOWN])
-    assert far.tolist() == [UNKNOWN]
+    # Beyond the sensor's range nothing can be seen through.
+    short = Scan.uniform(-math.pi / 2, INC, np.full(361, np.inf), range_max=5.0)
+    assert line_of_sight(short, [[0.0, 4.0], [0.0, 6.0]]).tolist() == [SEEN_THROUGH, UNKNOWN]
 
 
 def test_bad_arguments():
