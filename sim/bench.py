@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import math
 import subprocess
 import sys
 import time
@@ -24,6 +23,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING
 
+from sim.argtypes import nonnegative_float, positive_int
 from sim.bench_gates import Gate, GateError, check_baseline, check_gates, load_baseline, parse_gate
 from sim.bench_report import (
     BY_COLUMNS,
@@ -236,26 +236,6 @@ class _Progress:
 # -- command line ---------------------------------------------------------------------------
 
 
-def _positive_int(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}") from None
-    if v < 1:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 1, got {text!r}")
-    return v
-
-
-def _nonneg_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}") from None
-    if not (math.isfinite(v) and v >= 0):
-        raise argparse.ArgumentTypeError(f"expected a number >= 0, got {text!r}")
-    return v
-
-
 def _gate_type(bound: str):
     def parse(text: str) -> Gate:
         try:
@@ -291,7 +271,7 @@ def _add_report_args(p: argparse.ArgumentParser) -> None:
                    help="exit 1 when a leaderboard mean is above VALUE (repeatable)")
     p.add_argument("--baseline", type=Path, default=None, metavar="OLD.json",
                    help="exit 1 when a metric got worse than in this export")
-    p.add_argument("--tolerance", type=_nonneg_float, default=0.05,
+    p.add_argument("--tolerance", type=nonnegative_float, default=0.05,
                    help="relative tolerance of --baseline (default 0.05)")
     p.add_argument("--include-timing", action="store_true",
                    help="compare timing metrics with --baseline too")
@@ -316,7 +296,7 @@ def add_bench_parsers(subparsers) -> None:
                    help=f"results database (default {DEFAULT_DB}); done cells are skipped")
     b.add_argument("--backend", choices=BACKEND_NAMES, default="local",
                    help="local worker processes (default), a Ray cluster, or inline")
-    b.add_argument("--workers", type=_positive_int, default=None,
+    b.add_argument("--workers", type=positive_int, default=None,
                    help="worker processes, or CPUs of a local Ray instance (default: cores)")
     b.add_argument("--address", default=None,
                    help="Ray cluster address (default: start a local Ray instance)")

@@ -20,6 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.argtypes import nonnegative_int, positive_float
 from sim.errors import ScanbenchError
 
 __all__ = ["check_output", "main"]
@@ -85,34 +86,14 @@ def _parent_made(path: Path) -> Path:
     return path
 
 
-def _positive_float(text: str) -> float:
-    try:
-        v = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
-    if not (v > 0 and np.isfinite(v)):
-        raise argparse.ArgumentTypeError(f"expected a number > 0, got {text!r}")
-    return v
-
-
-def _seed(text: str) -> int:
-    try:
-        v = int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}") from None
-    if v < 0:
-        raise argparse.ArgumentTypeError(f"expected an integer >= 0, got {text!r}")
-    return v
-
-
 def _seeds(text: str) -> tuple[int, ...] | int:
     """``--seeds``: a count N >= 1, or a comma-separated list of distinct seeds >= 0."""
     if "," not in text:
-        n = _seed(text)
+        n = nonnegative_int(text)
         if n < 1:
             raise argparse.ArgumentTypeError(f"expected a count >= 1 or a list, got {text!r}")
         return n
-    seeds = tuple(_seed(t.strip()) for t in text.split(",") if t.strip())
+    seeds = tuple(nonnegative_int(t.strip()) for t in text.split(",") if t.strip())
     if not seeds or len(set(seeds)) != len(seeds):
         raise argparse.ArgumentTypeError(f"expected distinct seeds, got {text!r}")
     return seeds
@@ -143,14 +124,14 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument("--sensor", default=None, help="sensor preset (see `scanbench sensors`)")
     r.add_argument("--noise", choices=("default", "none"), default="default",
                    help="the sensor's own noise model, or none")
-    r.add_argument("--seed", type=_seed, default=0, help="random seed (default 0)")
+    r.add_argument("--seed", type=nonnegative_int, default=0, help="random seed (default 0)")
     r.add_argument("--seeds", type=_seeds, default=None, metavar="N|LIST",
                    help="run over N seeds from --seed on, or over a comma-separated list "
                         "(e.g. 0,3,7); scores are the mean and spread over the seeds")
-    r.add_argument("--people", type=_seed, default=None, metavar="N",
+    r.add_argument("--people", type=nonnegative_int, default=None, metavar="N",
                    help="people in the world at the start (0: none; default 4, or about 10 "
                         "in the tracking scenario)")
-    r.add_argument("--duration", type=_positive_float, default=None,
+    r.add_argument("--duration", type=positive_float, default=None,
                    help="simulated seconds (default 30; 60 in the tracking scenario)")
     r.add_argument("--localizer", action="append", default=[], metavar="NAME",
                    help="score a localiser (repeatable): built-in "

@@ -340,6 +340,23 @@ def _times(seconds) -> list[rr.TimeColumn]:
     return [rr.TimeColumn(TIMELINE, duration=np.asarray(seconds, dtype=np.float64))]
 
 
+def _send(stream, path: str, archetype, seconds, style: dict, counts=None, **columns) -> None:
+    """Log ``archetype``'s ``style`` once (static) at ``path``, then ``columns`` over time.
+
+    ``columns`` are the archetype's per-row fields, one row per time in ``seconds`` or,
+    with ``counts``, ``counts[k]`` rows at time ``k``.
+    """
+    stream.log(path, archetype.from_fields(**style), static=True)
+    cols = archetype.columns(**columns)
+    stream.send_columns(path, indexes=_times(seconds),
+                        columns=cols if counts is None else cols.partition(counts))  # fmt: skip
+
+
+def _headings(poses: np.ndarray, length: float) -> np.ndarray:
+    """Arrows of ``length`` metres along the headings of ``(T, 3)`` poses, shape (T, 2)."""
+    return length * np.column_stack((np.cos(poses[:, 2]), np.sin(poses[:, 2])))
+
+
 def _z_quaternions(theta: np.ndarray) -> np.ndarray:
     """``(x, y, z, w)`` quaternions of rotations by ``theta`` about +z, shape (T, 4)."""
     half = 0.5 * np.asarray(theta, dtype=np.float64)
@@ -712,17 +729,9 @@ def log_robot(
             quaternion=_z_quaternions(poses[:, 2]),
         ),
     )
-    stream.log(
-        "map/truth/trail",
-        rr.Points2D.from_fields(colors=_TRUTH_TRAIL_COLOR, radii=rr.Radius.ui_points(1.0),
-                                draw_order=20),
-        static=True,
-    )
-    stream.send_columns(
-        "map/truth/trail",
-        indexes=_times(recording.times),
-        columns=rr.Points2D.columns(positions=poses[:, :2]),
-    )
+    _send(stream, "map/truth/trail", rr.Points2D, recording.times,
+          {"colors": _TRUTH_TRAIL_COLOR, "radii": rr.Radius.ui_points(1.0), "draw_order": 20},
+          positions=poses[:, :2])  # fmt: skip
 
 
 def log_odometry(stream: rr.RecordingStream, recording: Recording, *, length: float) -> None:
@@ -743,29 +752,12 @@ def log_odometry(stream: rr.RecordingStream, recording: Recording, *, length: fl
     if recording.times.shape[0] == 0:
         return
     odom = odometry_in_world(recording.true_poses, recording.odometry)
-    stream.log(
-        "map/odometry/pose",
-        rr.Arrows2D.from_fields(colors=_ODOM_COLOR, radii=rr.Radius.ui_points(1.5),
-                                draw_order=39),
-        static=True,
-    )
-    heading = length * np.column_stack((np.cos(odom[:, 2]), np.sin(odom[:, 2])))
-    stream.send_columns(
-        "map/odometry/pose",
-        indexes=_times(recording.times),
-        columns=rr.Arrows2D.columns(origins=odom[:, :2], vectors=heading),
-    )
-    stream.log(
-        "map/odometry/trail",
-        rr.Points2D.from_fields(colors=_ODOM_COLOR, radii=rr.Radius.ui_points(1.0),
-                                draw_order=21),
-        static=True,
-    )
-    stream.send_columns(
-        "map/odometry/trail",
-        indexes=_times(recording.times),
-        columns=rr.Points2D.columns(positions=odom[:, :2]),
-    )
+    _send(stream, "map/odometry/pose", rr.Arrows2D, recording.times,
+          {"colors": _ODOM_COLOR, "radii": rr.Radius.ui_points(1.5), "draw_order": 39},
+          origins=odom[:, :2], vectors=_headings(odom, length))  # fmt: skip
+    _send(stream, "map/odometry/trail", rr.Points2D, recording.times,
+          {"colors": _ODOM_COLOR, "radii": rr.Radius.ui_points(1.0), "draw_order": 21},
+          positions=odom[:, :2])  # fmt: skip
 
 
 def _ragged_points(points: np.ndarray, keep: np.ndarray, classes: np.ndarray):
@@ -802,16 +794,9 @@ def log_scans(stream: rr.RecordingStream, recording: Recording) -> None:
         world_points(sensor_pose, recording.beam_angles, np.where(keep, ranges, 0.0)),
         keep, truth["corruption"],
     )
-    stream.log(
-        "map/scan/points",
-        rr.Points2D.from_fields(radii=rr.Radius.ui_points(2.0), draw_order=30),
-        static=True,
-    )
-    stream.send_columns(
-        "map/scan/points",
-        indexes=_times(recording.scan_stamps),
-        columns=rr.Points2D.columns(positions=pts, class_ids=ids).partition(counts),
-    )
+    _send(stream, "map/scan/points", rr.Points2D, recording.scan_stamps,
+          {"radii": rr.Radius.ui_points(2.0), "draw_order": 30}, counts,
+          positions=pts, class_ids=ids)  # fmt: skip
     # The truth is where the beam really went: its nominal angle plus any angular jitter.
     true_range = truth["true_range"]
     hit = np.isfinite(true_range)
@@ -820,16 +805,9 @@ def log_scans(stream: rr.RecordingStream, recording: Recording) -> None:
         world_points(sensor_pose, cast_angles, np.where(hit, true_range, 0.0)),
         hit, truth["hit_kind"],
     )
-    stream.log(
-        "map/scan/truth_hits",
-        rr.Points2D.from_fields(radii=rr.Radius.ui_points(1.2), draw_order=25),
-        static=True,
-    )
-    stream.send_columns(
-        "map/scan/truth_hits",
-        indexes=_times(recording.scan_stamps),
-        columns=rr.Points2D.columns(positions=pts, class_ids=ids).partition(counts),
-    )
+    _send(stream, "map/scan/truth_hits", rr.Points2D, recording.scan_stamps,
+          {"radii": rr.Radius.ui_points(1.2), "draw_order": 25}, counts,
+          positions=pts, class_ids=ids)  # fmt: skip
 
 
 def _scalar_series(stream, path: str, seconds, values, *, name, color, width=1.5) -> None:
@@ -1238,16 +1216,9 @@ def log_localization(stream: rr.RecordingStream, report, *, arrow_length: float 
     if len(truth):
         t = np.asarray(truth.stamps, dtype=np.float64)
         poses = np.asarray(truth.poses, dtype=np.float64)
-        stream.log("map/localization/truth/pose",
-                   rr.Arrows2D.from_fields(colors=_TRUTH_POSE_COLOR,
-                                           radii=rr.Radius.ui_points(1.5), draw_order=45),
-                   static=True)
-        stream.send_columns(
-            "map/localization/truth/pose", indexes=_times(t),
-            columns=rr.Arrows2D.columns(origins=poses[:, :2],
-                                        vectors=length * np.column_stack(
-                                            (np.cos(poses[:, 2]), np.sin(poses[:, 2])))),
-        )
+        _send(stream, "map/localization/truth/pose", rr.Arrows2D, t,
+              {"colors": _TRUTH_POSE_COLOR, "radii": rr.Radius.ui_points(1.5), "draw_order": 45},
+              origins=poses[:, :2], vectors=_headings(poses, length))  # fmt: skip
     for k, row in enumerate(report.rows):
         est = report.estimates.get(row.name)
         if est is None or len(est) == 0:
@@ -1257,39 +1228,25 @@ def log_localization(stream: rr.RecordingStream, report, *, arrow_length: float 
         slug = base.rsplit("/", 1)[-1]
         t = np.asarray(est.stamps, dtype=np.float64)
         poses = np.asarray(est.poses, dtype=np.float64)
-        stream.log(f"{base}/pose",
-                   rr.Arrows2D.from_fields(colors=color, radii=rr.Radius.ui_points(1.5),
-                                           labels=row.name, show_labels=False,
-                                           draw_order=44),
-                   static=True)
-        stream.send_columns(
-            f"{base}/pose", indexes=_times(t),
-            columns=rr.Arrows2D.columns(origins=poses[:, :2],
-                                        vectors=length * np.column_stack(
-                                            (np.cos(poses[:, 2]), np.sin(poses[:, 2])))),
-        )
+        _send(stream, f"{base}/pose", rr.Arrows2D, t,
+              {"colors": color, "radii": rr.Radius.ui_points(1.5), "labels": row.name,
+               "show_labels": False, "draw_order": 44},
+              origins=poses[:, :2], vectors=_headings(poses, length))  # fmt: skip
         covs = np.asarray(report.covariances[row.name], dtype=np.float64)
         strips = []
         for pose, cov in zip(poses, covs, strict=True):
             strips.extend(covariance_outline(pose, cov, wedge=length))
-        stream.log(f"{base}/covariance",
-                   rr.LineStrips2D.from_fields(colors=color, radii=rr.Radius.ui_points(1.0),
-                                               draw_order=43),
-                   static=True)
-        stream.send_columns(f"{base}/covariance", indexes=_times(t),
-                            columns=rr.LineStrips2D.columns(strips=strips).partition(
-                                np.full(len(poses), 2)))
+        _send(stream, f"{base}/covariance", rr.LineStrips2D, t,
+              {"colors": color, "radii": rr.Radius.ui_points(1.0), "draw_order": 43},
+              np.full(len(poses), 2), strips=strips)  # fmt: skip
         cloud = report.particles.get(row.name) if particles else None
         if cloud:
             n = len(cloud)
             counts = np.array([len(c) for c in cloud])
             pts = np.vstack([np.asarray(c, dtype=np.float64)[:, :2] for c in cloud])
-            stream.log(f"{base}/particles",
-                       rr.Points2D.from_fields(colors=(*color, 110),
-                                               radii=rr.Radius.ui_points(1.5), draw_order=35),
-                       static=True)
-            stream.send_columns(f"{base}/particles", indexes=_times(t[:n]),
-                                columns=rr.Points2D.columns(positions=pts).partition(counts))
+            _send(stream, f"{base}/particles", rr.Points2D, t[:n],
+                  {"colors": (*color, 110), "radii": rr.Radius.ui_points(1.5), "draw_order": 35},
+                  counts, positions=pts)  # fmt: skip
         m = min(len(est), len(truth))
         if m:
             ref = np.asarray(truth.poses, dtype=np.float64)[:m]
@@ -1321,24 +1278,19 @@ def _send_strips(stream, path, times, segments, colors, radius, order) -> None:
     counts = [s.shape[0] for s in segments]
     strips = np.concatenate(segments).reshape(-1, 2, 2) if sum(counts) else np.empty((0, 2, 2))
     rgba = np.concatenate(colors) if sum(counts) else np.empty((0, 4), dtype=np.uint8)
-    stream.log(path, rr.LineStrips2D.from_fields(radii=rr.Radius.ui_points(radius),
-                                                 draw_order=order), static=True)
-    stream.send_columns(path, indexes=_times(times),
-                        columns=rr.LineStrips2D.columns(strips=strips, colors=rgba)
-                        .partition(counts))  # fmt: skip
+    _send(stream, path, rr.LineStrips2D, times,
+          {"radii": rr.Radius.ui_points(radius), "draw_order": order}, counts,
+          strips=strips, colors=rgba)  # fmt: skip
 
 
 def _send_points(stream, path, times, points, colors, radius, order) -> None:
     counts = [p.shape[0] for p in points]
     pts = np.concatenate(points) if sum(counts) else np.empty((0, 2))
-    stream.log(path, rr.Points2D.from_fields(radii=rr.Radius.ui_points(radius),
-                                             draw_order=order), static=True)
-    if colors is None:
-        cols = rr.Points2D.columns(positions=pts)
-    else:
-        rgba = np.concatenate(colors) if sum(counts) else np.empty((0, 4), dtype=np.uint8)
-        cols = rr.Points2D.columns(positions=pts, colors=rgba)
-    stream.send_columns(path, indexes=_times(times), columns=cols.partition(counts))
+    fields = {"positions": pts}
+    if colors is not None:
+        fields["colors"] = np.concatenate(colors) if sum(counts) else np.empty((0, 4), np.uint8)
+    _send(stream, path, rr.Points2D, times,
+          {"radii": rr.Radius.ui_points(radius), "draw_order": order}, counts, **fields)
 
 
 def log_features(stream: rr.RecordingStream, report, *, arrow_length: float = 0.3) -> None:
@@ -1396,13 +1348,9 @@ def log_features(stream: rr.RecordingStream, report, *, arrow_length: float = 0.
                        [s.corner_score.recall for s in scans], name="corner recall",
                        color=(255, 200, 40))
     poses = np.array([[s.pose.x, s.pose.y, s.pose.theta] for s in scans])
-    stream.log("map/features/pose", rr.Arrows2D.from_fields(colors=_ROBOT_COLOR,
-               radii=rr.Radius.ui_points(1.5), draw_order=44), static=True)  # fmt: skip
-    stream.send_columns(
-        "map/features/pose", indexes=_times(t),
-        columns=rr.Arrows2D.columns(origins=poses[:, :2], vectors=length * np.column_stack(
-            (np.cos(poses[:, 2]), np.sin(poses[:, 2])))),
-    )  # fmt: skip
+    _send(stream, "map/features/pose", rr.Arrows2D, t,
+          {"colors": _ROBOT_COLOR, "radii": rr.Radius.ui_points(1.5), "draw_order": 44},
+          origins=poses[:, :2], vectors=_headings(poses, length))  # fmt: skip
     if scans[0].points is not None:
         _send_points(stream, "map/features/points", t, [s.points for s in scans], None, 1.5, 30)
 
@@ -1519,27 +1467,13 @@ def log_people(stream: rr.RecordingStream, recording: Recording) -> None:
     counts = np.bincount(people["index"], minlength=n_rec)
     ids = people["id"]
     colors = id_colors(ids)
-    stream.log(
-        "map/people/centres",
-        rr.Points2D.from_fields(radii=rr.Radius.ui_points(3.0), draw_order=45,
-                                show_labels=False),
-        static=True,
-    )
-    stream.send_columns(
-        "map/people/centres",
-        indexes=_times(recording.times),
-        columns=rr.Points2D.columns(positions=people["centre"], colors=colors,
-                                    labels=[str(i) for i in ids.tolist()]).partition(counts),
-    )
+    _send(stream, "map/people/centres", rr.Points2D, recording.times,
+          {"radii": rr.Radius.ui_points(3.0), "draw_order": 45, "show_labels": False}, counts,
+          positions=people["centre"], colors=colors, labels=[str(i) for i in ids.tolist()])
     legs = people["legs"]
-    stream.log("map/people/legs", rr.Points2D.from_fields(draw_order=44), static=True)
-    stream.send_columns(
-        "map/people/legs",
-        indexes=_times(recording.times),
-        columns=rr.Points2D.columns(positions=legs[:, :, :2].reshape(-1, 2),
-                                    radii=legs[:, :, 2].reshape(-1),
-                                    colors=np.repeat(colors, 2, axis=0)).partition(2 * counts),
-    )
+    _send(stream, "map/people/legs", rr.Points2D, recording.times, {"draw_order": 44},
+          2 * counts, positions=legs[:, :, :2].reshape(-1, 2), radii=legs[:, :, 2].reshape(-1),
+          colors=np.repeat(colors, 2, axis=0))  # fmt: skip
 
 
 def log_tracking(stream: rr.RecordingStream, report) -> None:
@@ -1563,58 +1497,26 @@ def log_tracking(stream: rr.RecordingStream, report) -> None:
     stream.log("map/tracking/truth", _annotation_context(TRACKING_STATUS_CLASSES), static=True)
     stream.log("map/tracking/people", _annotation_context(DETECTION_CLASSES), static=True)
     truth = report.truth
-    stream.log("map/tracking/truth",
-               rr.Points2D.from_fields(radii=rr.Radius.ui_points(5.0), draw_order=46),
-               static=True)  # fmt: skip
-    stream.send_columns(
-        "map/tracking/truth",
-        indexes=_times(stamps),
-        columns=rr.Points2D.columns(positions=truth["centre"],
-                                    class_ids=truth["status"].astype(np.uint16)
-                                    ).partition(truth.counts),
-    )  # fmt: skip
+    _send(stream, "map/tracking/truth", rr.Points2D, stamps,
+          {"radii": rr.Radius.ui_points(5.0), "draw_order": 46}, truth.counts,
+          positions=truth["centre"], class_ids=truth["status"].astype(np.uint16))  # fmt: skip
     legs = report.legs
-    stream.log("map/tracking/legs",
-               rr.Points2D.from_fields(radii=rr.Radius.ui_points(2.5), colors=(255, 90, 170),
-                                       draw_order=47), static=True)  # fmt: skip
-    stream.send_columns(
-        "map/tracking/legs",
-        indexes=_times(stamps),
-        columns=rr.Points2D.columns(positions=legs["position"]).partition(legs.counts),
-    )
+    _send(stream, "map/tracking/legs", rr.Points2D, stamps,
+          {"radii": rr.Radius.ui_points(2.5), "colors": (255, 90, 170), "draw_order": 47},
+          legs.counts, positions=legs["position"])  # fmt: skip
     people = report.people
-    stream.log("map/tracking/people",
-               rr.Points2D.from_fields(radii=rr.Radius.ui_points(4.0), draw_order=48),
-               static=True)  # fmt: skip
-    stream.send_columns(
-        "map/tracking/people",
-        indexes=_times(stamps),
-        columns=rr.Points2D.columns(positions=people["position"],
-                                    class_ids=people["n_legs"].astype(np.uint16)
-                                    ).partition(people.counts),
-    )  # fmt: skip
+    _send(stream, "map/tracking/people", rr.Points2D, stamps,
+          {"radii": rr.Radius.ui_points(4.0), "draw_order": 48}, people.counts,
+          positions=people["position"], class_ids=people["n_legs"].astype(np.uint16))  # fmt: skip
     tracks = report.tracks
     ids = tracks["id"]
     colors = id_colors(ids)
-    stream.log("map/tracking/tracks",
-               rr.Points2D.from_fields(radii=rr.Radius.ui_points(6.0), draw_order=49),
-               static=True)  # fmt: skip
-    stream.send_columns(
-        "map/tracking/tracks",
-        indexes=_times(stamps),
-        columns=rr.Points2D.columns(positions=tracks["position"], colors=colors,
-                                    labels=[str(i) for i in ids.tolist()]
-                                    ).partition(tracks.counts),
-    )  # fmt: skip
-    stream.log("map/tracking/tracks/velocity",
-               rr.Arrows2D.from_fields(radii=rr.Radius.ui_points(1.5), draw_order=49),
-               static=True)  # fmt: skip
-    stream.send_columns(
-        "map/tracking/tracks/velocity",
-        indexes=_times(stamps),
-        columns=rr.Arrows2D.columns(origins=tracks["position"], vectors=tracks["velocity"],
-                                    colors=colors).partition(tracks.counts),
-    )  # fmt: skip
+    _send(stream, "map/tracking/tracks", rr.Points2D, stamps,
+          {"radii": rr.Radius.ui_points(6.0), "draw_order": 49}, tracks.counts,
+          positions=tracks["position"], colors=colors, labels=[str(i) for i in ids.tolist()])
+    _send(stream, "map/tracking/tracks/velocity", rr.Arrows2D, stamps,
+          {"radii": rr.Radius.ui_points(1.5), "draw_order": 49}, tracks.counts,
+          origins=tracks["position"], vectors=tracks["velocity"], colors=colors)  # fmt: skip
 
 
 __all__ += ["DETECTION_CLASSES", "TRACKING_STATUS_CLASSES", "id_colors", "log_people",
