@@ -10,6 +10,9 @@ the scans; the scores come from the simulator's ground truth. Printed:
    are don't care): CLEAR MOT for
    both ground-truth variants, leg and person detection AP at 0.3 m and 0.5 m, and the goals
    (MOTA >= 0.90, MOTP <= 0.10 m, at most one identity switch per 5 minutes);
+1b. the same runs with the simulator's true legs in place of the leg detector
+   (``oracle_legs``, 4 cm noise): the pairing and the tracker alone, and so what detection
+   costs;
 2. the same for stricter ground truths, which show where the sensor's resolution ends:
    within a region of interest round the sensor (people farther than R are don't care), and
    with people visible only when their legs returned at least k measured beams;
@@ -97,6 +100,7 @@ JUNCTIONS = {
     "X": ((10.9, -0.9, math.radians(135.0)), ("W_in", "XN_in", "XS_in")),
     "T": ((22.0, -0.85, math.radians(90.0)), ("E_in", "TN_in")),
 }
+ORACLE_SIGMA = 0.04  # noise of the true legs given to the tracker in section 1b, metres
 JUNCTION_RATE = 0.4  # people per second arriving at the watched junction's entrances
 JUNCTION_RADIUS = 2.5  # learnt nodes this close to the junction are the junction, metres
 
@@ -130,7 +134,7 @@ def hall_job(job: dict) -> dict:
         crowd=hall_crowd(job.get("people", 10)), stationary=not job.get("moving", False),
     )  # fmt: skip
     params = rate_params(job.get("params", TRACKING_PARAMS), lidar.scan_rate)
-    rep = score_scenario(scenario, params=params)
+    rep = score_scenario(scenario, params=params, oracle_legs=job.get("oracle"))
     out = {"job": job, "occlusion": dict(rep.occlusion), "frames": rep.n_frames}
     for name, m in rep.mot.items():
         out[name] = {"mota": m.mota, "motp": m.motp, "idf1": m.idf1,
@@ -301,6 +305,7 @@ def main(argv=None) -> int:
              for s in sweep_seeds[:2]]
     jobs += [{"kind": "hall", "seed": s, "duration": dur, "moving": True}
              for s in sweep_seeds[:2]]
+    jobs += [{"kind": "hall", "seed": s, "duration": dur, "oracle": ORACLE_SIGMA} for s in seeds]
     jjobs = [{"kind": "junction", "junction": j, "seed": s, "duration": jdur}
              for j in JUNCTIONS for s in (0, 1)]
     t0 = time.perf_counter()
@@ -319,7 +324,8 @@ def main(argv=None) -> int:
                 out.append(r)
         return out
 
-    base = {"sensor": (TRACKING_SENSOR, TRACKING_SENSOR), "moving": (False, False)}
+    base = {"sensor": (TRACKING_SENSOR, TRACKING_SENSOR), "moving": (False, False),
+            "oracle": (None, None)}
     head = pick(**base, noise=(1.0, 1.0), people=(10, 10))
     lidar = lidar_preset(TRACKING_SENSOR)
     print(f"people tracking on simulated scans: hall, stationary {TRACKING_SENSOR} "
@@ -341,6 +347,13 @@ def main(argv=None) -> int:
     print(goal("ID switches per 5 simulated minutes <= 1", sw, sw <= 1.0))
     print("(gap<=1s: switches of people seen within the last second; resolv %: visible "
           "person-scans with a leg of >= 2 measured beams, what a leg detector can find)")
+    print()
+    oracle = pick(oracle=(ORACLE_SIGMA, None))
+    print(f"1b. what detection costs: the same runs with the simulator's true legs (every leg "
+          f"with a measured beam, {ORACLE_SIGMA:g} m noise) in place of the leg detector "
+          "(score_scenario(oracle_legs=...)): pairing and tracking alone")
+    print(table(SUMMARY_HEADER, [summary_row(f"seed {r['job']['seed']}", [r]) for r in oracle]
+                + [summary_row("median", oracle)]))
     print()
     print("2. hall, 10 people, default noise, stricter ground truths (the others don't "
           "care; ground truth 'coast'); medians over the seeds")

@@ -132,6 +132,7 @@ from processing.metrics import (
 )
 from processing.people import (
     BackgroundParams,
+    LegDetections,
     LegParams,
     MapStaticMask,
     PairingParams,
@@ -551,6 +552,9 @@ class TrackingReport:
     area : tuple of float or None
         The scored area ``(x0, y0, x1, y1)``, world frame, metres (``None``: everywhere);
         see `score_tracking`.
+    oracle_legs : float or None
+        The noise of the true legs that replaced the leg detector, metres (``None``: the
+        pipeline's own detector); see `score_tracking`.
     """
 
     world: str
@@ -574,6 +578,7 @@ class TrackingReport:
     occlusion: Mapping[str, float]
     pipeline_seconds: float
     area: tuple[float, float, float, float] | None = None
+    oracle_legs: float | None = None
 
     @property
     def n_frames(self) -> int:
@@ -673,7 +678,9 @@ class TrackingReport:
             f"): {self.n_frames} of {self.n_scans} scans scored over {self.duration:.1f} s; "
             f"{occ['people_in_view']:.1f} people in view, {occ['visible_people']:.1f} visible "
             f"per scan; match within {self.threshold:g} m"
-        )
+            + ("" if self.oracle_legs is None else
+               f"; true legs (noise {self.oracle_legs:g} m) instead of the leg detector")
+        )  # fmt: skip
         gap = f"IDsw gap<={self.max_occlusion:g}s"
         cols = [("truth", "<"), ("MOTA", ">"), ("MOTP m", ">"), ("IDF1", ">"), ("IDsw", ">"),
                 ("/5min", ">"), (gap, ">"), ("/5min", ">"), ("frag", ">"), ("MT/PT/ML", ">"),
@@ -762,19 +769,49 @@ class _LocalisedMask:
         return self.mask(scan, self.world_from_odom @ pose)
 
 
+class _OracleLegs:
+    """A leg detector that knows the truth: every leg with a measured beam, at its centre.
+
+    ``sigma``: standard deviation of the Gaussian noise added to each coordinate, metres
+    (drawn from a generator seeded with 0, so that a run is reproducible). The scorer sets
+    ``truth`` (the scan's beam truth, the people at its middle beam and the transform from
+    the world into the pipeline's frame) before each scan.
+    """
+
+    def __init__(self, sigma: float) -> None:
+        self.sigma = sigma
+        self.rng = np.random.default_rng(0)
+        self.truth = None
+
+    def __call__(self, clusters, scan: Scan, pose: Pose2D) -> LegDetections:
+        truth, people, from_world = self.truth
+        beams = leg_visibility(truth, people.ids, measured=True)
+        seen = beams > 0
+        centres = people.legs[:, :, :2][seen]
+        if centres.shape[0] == 0:
+            return LegDetections.empty()
+        z = from_world.transform(centres)
+        if self.sigma > 0:
+            z = z + self.rng.normal(0.0, self.sigma, z.shape)
+        return LegDetections.from_positions(z, n_points=beams[seen].astype(np.int64))
+
+
 class _Scorer:
     """Runs the pipeline scan by scan and keeps what scoring needs."""
 
     def __init__(self, *, world: str, sensor: str, params: PipelineParams | None,
                  threshold: float, max_occlusion: float, mask: MapStaticMask | None,
-                 tracker=None, area: tuple[float, float, float, float] | None = None) -> None:
+                 tracker=None, area: tuple[float, float, float, float] | None = None,
+                 oracle_legs: float | None = None) -> None:
         self.world, self.sensor = world, sensor
         self.area = area
         self.threshold, self.max_occlusion = threshold, max_occlusion
         self.mask = None if mask is None else _LocalisedMask(mask)
+        self.oracle = None if oracle_legs is None else _OracleLegs(oracle_legs)
         # A user's tracker replaces the pipeline; it gets no map mask (see score_tracking).
         self.pipe = tracker if tracker is not None else StationaryPipeline(
-            TRACKING_PARAMS if params is None else params, static_mask=self.mask)
+            TRACKING_PARAMS if params is None else params, static_mask=self.mask,
+            leg_detector=self.oracle)  # fmt: skip
         self.n_scans = 0
         self.scan_time = math.nan
         self.seconds = 0.0
@@ -788,16 +825,17 @@ class _Scorer:
         """Process one scan; ``people`` at the middle beam; ``odometry``: sensor, odom frame."""
         mid = (len(scan) - 1) // 2
         sensor = Pose2D.from_array(truth.sensor_pose[mid])
-        t0 = time.perf_counter()
         if self.mask is not None:
             if odometry is None:
                 raise ValueError("a moving sensor needs the odometry pose of every scan")
             to_world = sensor @ odometry.inverse()
             self.mask.world_from_odom = to_world
-            out = self.pipe.update(scan, odometry)
         else:
             to_world = sensor
-            out = self.pipe.update(scan)
+        if self.oracle is not None:
+            self.oracle.truth = (truth, people, to_world.inverse())
+        t0 = time.perf_counter()
+        out = self.pipe.update(scan) if self.mask is None else self.pipe.update(scan, odometry)
         self.seconds += time.perf_counter() - t0
         if not isinstance(out, PipelineOutput):
             out = _tracker_output(out, scan, self.n_scans)
@@ -860,8 +898,10 @@ class _Scorer:
         leg_gt, person_gt = [], []
         for f in range(len(truth)):
             fr = truth.frame(f)
-            # (people outside the area are HIDDEN: none of their legs is scored)
-            leg_gt.append(fr["legs"][(fr["leg_beams"] > 0) & (fr["status"] != HIDDEN)[:, None]])
+            # (people outside the area are HIDDEN: none of their legs is scored; nor, like
+            # the detections, legs farther than 0.5 m outside it)
+            gt = fr["legs"][(fr["leg_beams"] > 0) & (fr["status"] != HIDDEN)[:, None]]
+            leg_gt.append(gt if self.area is None else gt[_within(gt, self.area, 0.5)])
             person_gt.append(fr["centre"][fr["status"] == VISIBLE])
         legs_d = detection_report(leg_gt, [legs.frame(f)["position"] for f in range(len(legs))],
                                   [legs.frame(f)["score"] for f in range(len(legs))])
@@ -877,7 +917,7 @@ class _Scorer:
             short_switches=MappingProxyType(short),
             leg_detection=MappingProxyType(legs_d), person_detection=MappingProxyType(people_d),
             occlusion=MappingProxyType(_occlusion(truth)), pipeline_seconds=self.seconds,
-            area=self.area,
+            area=self.area, oracle_legs=None if self.oracle is None else self.oracle.sigma,
         )  # fmt: skip
 
 
@@ -1038,6 +1078,16 @@ def _check(threshold, max_occlusion) -> tuple[float, float]:
     return float(threshold), float(max_occlusion)
 
 
+def _check_oracle(sigma) -> float | None:
+    if sigma is None:
+        return None
+    if isinstance(sigma, bool) or not isinstance(sigma, int | float):
+        raise TypeError(f"oracle_legs must be a real number or None, got {sigma!r}")
+    if not (math.isfinite(sigma) and sigma >= 0):
+        raise ValueError(f"oracle_legs must be a noise sigma >= 0 metres, got {sigma}")
+    return float(sigma)
+
+
 def _within(points: np.ndarray, area, grow: float) -> np.ndarray:
     """Rows of ``points`` (K, 2) within ``area`` (x0, y0, x1, y1) grown by ``grow`` metres."""
     x0, y0, x1, y1 = area
@@ -1097,7 +1147,7 @@ def score_tracking(recording: Recording, *, params: PipelineParams | None = None
                    threshold: float = 0.75, moving: bool | None = None,
                    max_occlusion: float = 1.0,
                    spec: worlds.WorldSpec | None = None, tracker=None,
-                   area="walls") -> TrackingReport:
+                   area="walls", oracle_legs: float | None = None) -> TrackingReport:
     """Run the people pipeline over a recording's scans and score it against its people.
 
     Parameters
@@ -1134,6 +1184,12 @@ def score_tracking(recording: Recording, *, params: PipelineParams | None = None
         object with ``trained == False`` marks a scan it is still learning on (not
         scored). Trackers that return no `PipelineOutput` have no leg and person
         detections to score. The tracker is used in the state it is in.
+    oracle_legs : float, optional
+        Replace the pipeline's leg detector by the truth: every leg with a measured beam,
+        at its true centre plus Gaussian noise of this standard deviation per coordinate
+        (metres, >= 0; seeded, reproducible), with its measured beams as its point count.
+        This scores the pairing and tracking alone: the gap to the figures with the
+        detector is what detection costs. ``None``: the pipeline's detector.
 
     Returns
     -------
@@ -1156,9 +1212,13 @@ def score_tracking(recording: Recording, *, params: PipelineParams | None = None
         raise TypeError(f"recording must be a sim.recording.Recording, got "
                         f"{type(recording).__name__}")  # fmt: skip
     threshold, max_occlusion = _check(threshold, max_occlusion)
+    oracle_legs = _check_oracle(oracle_legs)
     if tracker is not None:
         if params is not None:
             raise ValueError("give params (for the pipeline) or tracker, not both")
+        if oracle_legs is not None:
+            raise ValueError("oracle_legs replaces the pipeline's leg detector; a tracker "
+                             "of your own has none")  # fmt: skip
         if not callable(getattr(tracker, "update", None)):
             raise TypeError(f"tracker must have an update(scan) method, got "
                             f"{type(tracker).__name__}")
@@ -1181,7 +1241,7 @@ def score_tracking(recording: Recording, *, params: PipelineParams | None = None
     box = _scored_area(area, lambda: _world_of(recording, spec))
     scorer = _Scorer(world=str(meta.get("world_name", "?")), sensor=str(sensor), params=params,
                      threshold=threshold, max_occlusion=max_occlusion, mask=mask,
-                     tracker=tracker, area=box)
+                     tracker=tracker, area=box, oracle_legs=oracle_legs)
     times = recording.times
     mid = (recording.beam_angles.size - 1) // 2
     for i in range(recording.num_scans):
@@ -1200,7 +1260,7 @@ def score_tracking(recording: Recording, *, params: PipelineParams | None = None
 
 def score_scenario(scenario: Scenario, *, params: PipelineParams | None = None,
                    threshold: float = 0.75, moving: bool | None = None,
-                   max_occlusion: float = 1.0, area="walls",
+                   max_occlusion: float = 1.0, area="walls", oracle_legs: float | None = None,
                    progress: Callable[[float], None] | None = None) -> TrackingReport:
     """Simulate a scenario and score the people pipeline on it as the scans come.
 
@@ -1211,7 +1271,7 @@ def score_scenario(scenario: Scenario, *, params: PipelineParams | None = None,
     ----------
     scenario : Scenario
         What to simulate (with a ``crowd``).
-    params, threshold, max_occlusion, area
+    params, threshold, max_occlusion, area, oracle_legs
         As in `score_tracking`.
     moving : bool, optional
         As in `score_tracking`; by default ``not scenario.stationary``.
@@ -1225,13 +1285,14 @@ def score_scenario(scenario: Scenario, *, params: PipelineParams | None = None,
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario must be a Scenario, got {type(scenario).__name__}")
     threshold, max_occlusion = _check(threshold, max_occlusion)
+    oracle_legs = _check_oracle(oracle_legs)
     moving = (not scenario.stationary) if moving is None else bool(moving)
     sim = Simulation(scenario)
     if sim.crowd is None:
         raise ValueError("scenario has no crowd: there is nobody to track")
     scorer = _Scorer(world=sim.spec.name, sensor=sim.lidar.name, params=params,
                      threshold=threshold, max_occlusion=max_occlusion,
-                     mask=_map_mask(sim.spec) if moving else None,
+                     mask=_map_mask(sim.spec) if moving else None, oracle_legs=oracle_legs,
                      area=_scored_area(area, lambda: sim.spec))  # fmt: skip
     states: deque[PeopleState] = deque([sim.crowd.truth()], maxlen=64)
     every = max(1, round(scenario.physics_rate / scenario.odometry_rate))

@@ -33,7 +33,13 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from processing.people._checks import check_int, check_nonnegative, check_positive, readonly
+from processing.people._checks import (
+    check_int,
+    check_nonnegative,
+    check_points,
+    check_positive,
+    readonly,
+)
 from processing.people.segmentation import Clusters
 
 __all__ = ["LegDetections", "LegParams", "detect_legs"]
@@ -127,6 +133,38 @@ class LegDetections:
         e = readonly(np.empty(0))
         ei = readonly(np.empty(0, dtype=np.int64))
         return cls(readonly(np.empty((0, 2))), ei, ei, e, e, e)
+
+    @classmethod
+    def from_positions(cls, positions, n_points=None, scores=None) -> LegDetections:
+        """Legs at given centres, e.g. from a detector of your own (cluster -1, no fit: 0).
+
+        Parameters
+        ----------
+        positions : array_like, shape (L, 2)
+            Leg centres, metres, finite.
+        n_points : array_like of int, shape (L,), optional
+            Points (beams) of each leg, >= 1 (2 when omitted); `PeopleTracker.update_legs`
+            starts tracks only from legs of at least ``spawn_min_points``.
+        scores : array_like, shape (L,), optional
+            Confidences in (0, 1] (1 when omitted).
+
+        Examples
+        --------
+        >>> legs = LegDetections.from_positions([[1.0, 2.0], [1.2, 2.1]], n_points=[3, 1])
+        >>> len(legs), legs.n_points.tolist(), legs.scores.tolist()
+        (2, [3, 1], [1.0, 1.0])
+        """
+        p = check_points(positions, "positions").copy()
+        n = p.shape[0]
+        k = np.full(n, 2, dtype=np.int64) if n_points is None else np.asarray(n_points)
+        if k.shape != (n,) or k.dtype.kind not in "iu" or (k < 1).any():
+            raise ValueError(f"n_points must be {n} integers >= 1, got {k.dtype} {k.shape}")
+        s = np.ones(n) if scores is None else np.array(scores, dtype=np.float64)
+        if s.shape != (n,) or not np.all((s > 0) & (s <= 1)):
+            raise ValueError(f"scores must be {n} numbers in (0, 1], got {s.shape}")
+        z = readonly(np.zeros(n))
+        return cls(readonly(p), readonly(np.full(n, -1, dtype=np.int64)),
+                   readonly(k.astype(np.int64)), z, z, readonly(s))  # fmt: skip
 
 
 @njit(cache=True)

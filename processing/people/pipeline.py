@@ -7,7 +7,7 @@
    for a moving sensor, a ``static_mask(scan, pose) -> bool mask`` callable such as
    `processing.people.map_mask.MapStaticMask` (foreground = valid and not static);
 2. **clusters** of the foreground readings (`cluster_scan`, the ``maxdist`` rule);
-3. **legs** among the clusters (`detect_legs`);
+3. **legs** among the clusters (`detect_legs`, or a ``leg_detector`` of your own);
 4. **people**: legs paired into person detections (`pair_legs`);
 5. **tracks**: one `PeopleTracker` step at the scan's stamp: on the person detections
    (`PeopleTracker.update`), or with ``leg_association`` on the legs, each assigned to a
@@ -156,6 +156,10 @@ class StationaryPipeline:
     static_mask : callable, optional
         ``static_mask(scan, pose) -> bool array of shape (N,)``, True for readings explained
         by the static scene; replaces the background model (for a moving sensor).
+    leg_detector : callable, optional
+        ``leg_detector(clusters, scan, pose) -> LegDetections``: replaces `detect_legs`
+        (e.g. a learned classifier of the clusters; `sim.score_tracking` plugs in the
+        simulator's true legs to score the tracker alone). Positions in the clusters' frame.
 
     Examples
     --------
@@ -179,14 +183,18 @@ class StationaryPipeline:
         params: PipelineParams | None = None,
         *,
         static_mask: Callable[[Scan, Pose2D], np.ndarray] | None = None,
+        leg_detector: Callable[[Clusters, Scan, Pose2D], LegDetections] | None = None,
     ) -> None:
         params = PipelineParams() if params is None else params
         if not isinstance(params, PipelineParams):
             raise TypeError(f"params must be a PipelineParams, got {type(params).__name__}")
         if static_mask is not None and not callable(static_mask):
             raise TypeError(f"static_mask must be callable, got {type(static_mask).__name__}")
+        if leg_detector is not None and not callable(leg_detector):
+            raise TypeError(f"leg_detector must be callable, got {type(leg_detector).__name__}")
         self._params = params
         self._static_mask = static_mask
+        self._leg_detector = leg_detector
         self._background = BackgroundModel(params.background)
         self._tracker = PeopleTracker(params.tracker)
 
@@ -230,6 +238,8 @@ class StationaryPipeline:
         ValueError
             For an empty scan, a change of the beam layout after training, a stamp going
             back, or a ``static_mask`` result of the wrong shape.
+        TypeError
+            When the ``leg_detector`` returns anything but `LegDetections`.
         """
         check_scan(scan)
         pose = check_pose(pose)
@@ -254,7 +264,13 @@ class StationaryPipeline:
             fg = fg & ~_shadow_points(scan, p.cluster_max_dist)
         fg = readonly(fg)
         clusters = cluster_scan(scan, fg, p.cluster_max_dist, pose=pose)
-        legs = detect_legs(clusters, p.legs)
+        if self._leg_detector is None:
+            legs = detect_legs(clusters, p.legs)
+        else:
+            legs = self._leg_detector(clusters, scan, pose)
+            if not isinstance(legs, LegDetections):
+                raise TypeError(f"leg_detector must return LegDetections, got "
+                                f"{type(legs).__name__}")  # fmt: skip
         people = pair_legs(legs, p.pairing)
         sight = None
         if p.tracker.max_seen_through is not None:

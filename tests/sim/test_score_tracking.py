@@ -337,3 +337,30 @@ def test_the_scored_area(recording, report):
     for bad in ("floor", (0.0, 0.0, 10.0), (5.0, 0.0, 1.0, 1.0), (0, 0, math.inf, 1), 3.0):
         with pytest.raises(ValueError, match="area must be"):
             score_tracking(recording, params=SHORT, area=bad)
+
+
+def test_oracle_legs_score_the_tracker_alone(recording, report):
+    exact = score_tracking(recording, params=SHORT, oracle_legs=0.0)
+    assert exact.oracle_legs == 0.0 and report.oracle_legs is None
+    assert "true legs (noise 0 m) instead of the leg detector" in exact.format_table()
+    # The detections are the visible legs themselves: all found, where they are (but for
+    # the odd detection that the ranking gives to a neighbouring leg first).
+    for d in exact.leg_detection.values():
+        assert d.recall == 1.0
+        assert d.mean_error < 1e-3
+    assert exact.leg_detection[0.3].n_ground_truth == report.leg_detection[0.3].n_ground_truth
+    # Seeded noise: the same figures while simulating as from the recording.
+    noisy = score_tracking(recording, params=SHORT, oracle_legs=0.04)
+    assert 0.0 < noisy.leg_detection[0.3].mean_error < 0.1
+    assert score_scenario(HALL, params=SHORT, oracle_legs=0.04).mot == noisy.mot
+    with pytest.raises(ValueError, match="oracle_legs must be a noise sigma >= 0"):
+        score_tracking(recording, oracle_legs=-0.1)
+    with pytest.raises(TypeError, match="oracle_legs must be a real number or None"):
+        score_scenario(HALL, oracle_legs="0.1")
+
+    class Mine:
+        def update(self, scan):
+            return []
+
+    with pytest.raises(ValueError, match="a tracker of your own has none"):
+        score_tracking(recording, tracker=Mine(), oracle_legs=0.0)

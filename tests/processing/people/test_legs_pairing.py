@@ -68,6 +68,23 @@ def test_leg_params_validation():
         detect_legs(cluster_scan(Scan.uniform(0, 0.1, [1.0, 1.0])), PairingParams())
 
 
+def test_leg_detections_from_positions():
+    legs = LegDetections.from_positions([[1.0, 2.0], [1.3, 2.0]], scores=[0.5, 1.0])
+    assert legs.n_points.tolist() == [2, 2] and legs.cluster.tolist() == [-1, -1]
+    assert not legs.positions.flags.writeable
+    assert len(LegDetections.from_positions(np.empty((0, 2)))) == 0
+    people = pair_legs(legs)
+    assert len(people) == 1 and people.n_legs.tolist() == [2]
+    with pytest.raises(ValueError, match="positions must have shape"):
+        LegDetections.from_positions([1.0, 2.0])
+    with pytest.raises(ValueError, match="n_points must be 1 integers >= 1"):
+        LegDetections.from_positions([[1.0, 2.0]], n_points=[0])
+    with pytest.raises(ValueError, match="n_points must be 1 integers >= 1"):
+        LegDetections.from_positions([[1.0, 2.0]], n_points=[1.5])
+    with pytest.raises(ValueError, match=r"scores must be 1 numbers in \(0, 1\]"):
+        LegDetections.from_positions([[1.0, 2.0]], scores=[0.0])
+
+
 def test_pairing_nearest_pairs_first_and_single_legs():
     legs = np.array([[0.0, 0.0], [0.5, 0.0], [0.9, 0.0], [5.0, 0.0], [5.2, 0.1], [9.0, 9.0]])
     d = pair_legs(legs, scores=np.array([1, 1, 1, 0.8, 0.6, 1.0]))

@@ -8,6 +8,7 @@ import pytest
 from processing.metrics import detection_report, evaluate_mot
 from processing.people import (
     BackgroundParams,
+    LegDetections,
     MapStaticMask,
     PipelineParams,
     StationaryPipeline,
@@ -96,6 +97,31 @@ def test_map_mask_marks_readings_in_front_of_the_map():
     assert static.tolist() == [True] * 4 + [False] + [True] * 4
     with pytest.raises(ValueError, match="sigma must be finite and > 0"):
         MapStaticMask(ROOM, sigma=0.0)
+
+
+def test_a_leg_detector_of_your_own_replaces_detect_legs():
+    calls = []
+    w = Walker((6.0, 1.0), (0.0, -0.8))
+
+    def mine(clusters, scan, pose):
+        calls.append((len(clusters.n_points), len(scan), pose))
+        return LegDetections.from_positions(w.legs(scan.stamp), n_points=[3, 3])
+
+    pipe = StationaryPipeline(PipelineParams(background=BackgroundParams(train_scans=2)),
+                              leg_detector=mine)  # fmt: skip
+    for k in range(12):
+        out = pipe.update(make_scan(DT * k, w.legs(DT * k) if k >= 2 else np.empty((0, 2))))
+    assert len(calls) == 10 and calls[0][1] == len(out.foreground) and calls[0][2] == Pose2D()
+    np.testing.assert_allclose(out.legs.positions, w.legs(DT * 11))
+    conf = out.confirmed
+    assert len(conf) == 1 and np.hypot(*(conf[0].position - w.centre(DT * 11))) < 0.1
+    with pytest.raises(TypeError, match="leg_detector must be callable"):
+        StationaryPipeline(leg_detector="legs")
+    bad = StationaryPipeline(PipelineParams(background=BackgroundParams(train_scans=1)),
+                             leg_detector=lambda c, s, p: [[1.0, 2.0]])  # fmt: skip
+    bad.update(make_scan(0.0, np.empty((0, 2))))
+    with pytest.raises(TypeError, match="leg_detector must return LegDetections, got list"):
+        bad.update(make_scan(0.1, np.empty((0, 2))))
 
 
 def test_bad_input_to_the_pipeline():
