@@ -258,6 +258,12 @@ SUMMARY_HEADER = ["", "MOTA", "MOTP m", "IDF1", "IDsw/5min", "gap<=1s", "MOTA vi
                   "legAP.3", "persAP.5", "occl %", "in view", "resolv %"]  # fmt: skip
 
 
+def seed_table(runs: list[dict]) -> str:
+    """One summary row per run (its seed) and their medians."""
+    rows = [summary_row(f"seed {r['job']['seed']}", [r]) for r in runs]
+    return table(SUMMARY_HEADER, [*rows, summary_row("median", runs)])
+
+
 def goal(name: str, value: float, ok: bool) -> str:
     return f"  {name:<44s} {value:10.3f}   {'MET' if ok else 'MISSED'}"
 
@@ -335,9 +341,7 @@ def main(argv=None) -> int:
     print()
     print(f"1. hall, 10 people, default noise: seeds {', '.join(map(str, seeds))} "
           "(ground truth 'coast' unless 'vis'; medians in the last row)")
-    rows = [summary_row(f"seed {r['job']['seed']}", [r]) for r in head]
-    rows.append(summary_row("median", head))
-    print(table(SUMMARY_HEADER, rows))
+    print(seed_table(head))
     c = [r["coast"] for r in head]
     print("goals (medians over the seeds, ground truth 'coast'):")
     mota, motp = med(r["mota"] for r in c), med(r["motp"] for r in c)
@@ -352,8 +356,7 @@ def main(argv=None) -> int:
     print(f"1b. what detection costs: the same runs with the simulator's true legs (every leg "
           f"with a measured beam, {ORACLE_SIGMA:g} m noise) in place of the leg detector "
           "(score_scenario(oracle_legs=...)): pairing and tracking alone")
-    print(table(SUMMARY_HEADER, [summary_row(f"seed {r['job']['seed']}", [r]) for r in oracle]
-                + [summary_row("median", oracle)]))
+    print(seed_table(oracle))
     print()
     print("2. hall, 10 people, default noise, stricter ground truths (the others don't "
           "care; ground truth 'coast'); medians over the seeds")
@@ -403,8 +406,7 @@ def main(argv=None) -> int:
         print(f"4. the same with a hokuyo_utm_30lx ({u.beams} beams, "
               f"{math.degrees(u.angle_increment):.2f} deg, {u.scan_rate:g} Hz; tracker "
               "frame counts scaled to the rate)")
-        print(table(SUMMARY_HEADER, [summary_row(f"seed {r['job']['seed']}", [r]) for r in utm]
-                    + [summary_row("median", utm)]))
+        print(seed_table(utm))
         print()
     print(f"5. movement graph of junction after {jdur / 60:g} simulated minutes "
           f"({JUNCTION_RATE:g} people/s arriving from the watched junction's arms)")
@@ -429,8 +431,7 @@ def main(argv=None) -> int:
     if moving:
         print("6. moving sensor: the robot patrols the hall's route at 0.5 m/s; map mask, "
               "tracking in the odometry frame")
-        print(table(SUMMARY_HEADER, [summary_row(f"seed {r['job']['seed']}", [r])
-                                     for r in moving] + [summary_row("median", moving)]))
+        print(seed_table(moving))
         print()
     print(f"7. speed: StationaryPipeline.update on simulated hall scans "
           f"({sp['people']:.1f} people on average, median of 3 passes)")
