@@ -13,6 +13,8 @@ the scans; the scores come from the simulator's ground truth. Printed:
 1b. the same runs with the simulator's true legs in place of the leg detector
    (``oracle_legs``, 4 cm noise): the pairing and the tracker alone, and so what detection
    costs;
+1c. the particle-filter tracker (`processing.people.ParticleTracker`) in place of the Kalman
+   filters, on three of the seeds;
 2. the same for stricter ground truths, which show where the sensor's resolution ends:
    within a region of interest round the sensor (people farther than R are don't care), and
    with people visible only when their legs returned at least k measured beams;
@@ -68,6 +70,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import worlds
 from processing.people import (
+    ParticleTracker,
     PipelineParams,
     StationaryPipeline,
     learn_movement_graph,
@@ -101,6 +104,7 @@ JUNCTIONS = {
     "T": ((22.0, -0.85, math.radians(90.0)), ("E_in", "TN_in")),
 }
 ORACLE_SIGMA = 0.04  # noise of the true legs given to the tracker in section 1b, metres
+PARTICLES = 300  # particles per person of the particle-filter tracker in section 1c
 JUNCTION_RATE = 0.4  # people per second arriving at the watched junction's entrances
 JUNCTION_RADIUS = 2.5  # learnt nodes this close to the junction are the junction, metres
 
@@ -134,7 +138,11 @@ def hall_job(job: dict) -> dict:
         crowd=hall_crowd(job.get("people", 10)), stationary=not job.get("moving", False),
     )  # fmt: skip
     params = rate_params(job.get("params", TRACKING_PARAMS), lidar.scan_rate)
-    rep = score_scenario(scenario, params=params, oracle_legs=job.get("oracle"))
+    if job.get("particles"):
+        pf = ParticleTracker(params.tracker, n_particles=job["particles"], rng=job["seed"])
+        rep = score_scenario(scenario, tracker=StationaryPipeline(params, tracker=pf))
+    else:
+        rep = score_scenario(scenario, params=params, oracle_legs=job.get("oracle"))
     out = {"job": job, "occlusion": dict(rep.occlusion), "frames": rep.n_frames}
     for name, m in rep.mot.items():
         out[name] = {"mota": m.mota, "motp": m.motp, "idf1": m.idf1,
@@ -269,7 +277,10 @@ def goal(name: str, value: float, ok: bool) -> str:
 
 
 def speed(duration: float) -> dict:
-    """Scans per second of StationaryPipeline.update on simulated hall scans (this process)."""
+    """Scans per second of StationaryPipeline.update on simulated hall scans (this process).
+
+    ``"720 particles"``: the central 720 beams with the particle-filter tracker.
+    """
     rec = run(TRACKING_SCENARIO.replace(duration=duration, seed=11))
     scans = list(rec.scans())
     lo = (len(scans[0]) - 720) // 2
@@ -277,12 +288,14 @@ def speed(duration: float) -> dict:
                     time_increment=s.time_increment, scan_time=s.scan_time,
                     range_min=s.range_min, range_max=s.range_max) for s in scans]  # fmt: skip
     out = {}
-    for label, seq in (("811", scans), ("720", central)):
+    params = dataclasses.replace(TRACKING_PARAMS, background=dataclasses.replace(
+        TRACKING_PARAMS.background, train_scans=30))
+    for label, seq, particles in (("811", scans, 0), ("720", central, 0),
+                                  ("720 particles", central, PARTICLES)):  # fmt: skip
         rates = []
         for _ in range(3):
-            params = dataclasses.replace(TRACKING_PARAMS, background=dataclasses.replace(
-                TRACKING_PARAMS.background, train_scans=30))
-            pipe = StationaryPipeline(params)
+            pf = ParticleTracker(params.tracker, n_particles=particles) if particles else None
+            pipe = StationaryPipeline(params, tracker=pf)
             for s in seq[:30]:
                 pipe.update(s)
             t0 = time.perf_counter()
@@ -312,6 +325,8 @@ def main(argv=None) -> int:
     jobs += [{"kind": "hall", "seed": s, "duration": dur, "moving": True}
              for s in sweep_seeds[:2]]
     jobs += [{"kind": "hall", "seed": s, "duration": dur, "oracle": ORACLE_SIGMA} for s in seeds]
+    jobs += [{"kind": "hall", "seed": s, "duration": dur, "particles": PARTICLES}
+             for s in sweep_seeds]
     jjobs = [{"kind": "junction", "junction": j, "seed": s, "duration": jdur}
              for j in JUNCTIONS for s in (0, 1)]
     t0 = time.perf_counter()
@@ -331,7 +346,7 @@ def main(argv=None) -> int:
         return out
 
     base = {"sensor": (TRACKING_SENSOR, TRACKING_SENSOR), "moving": (False, False),
-            "oracle": (None, None)}
+            "oracle": (None, None), "particles": (None, None)}
     head = pick(**base, noise=(1.0, 1.0), people=(10, 10))
     lidar = lidar_preset(TRACKING_SENSOR)
     print(f"people tracking on simulated scans: hall, stationary {TRACKING_SENSOR} "
@@ -357,6 +372,14 @@ def main(argv=None) -> int:
           f"with a measured beam, {ORACLE_SIGMA:g} m noise) in place of the leg detector "
           "(score_scenario(oracle_legs=...)): pairing and tracking alone")
     print(seed_table(oracle))
+    print()
+    pf = pick(particles=(PARTICLES, None))
+    print(f"1c. the particle-filter tracker (ParticleTracker, {PARTICLES} particles per "
+          "person, the same parameters) in place of the Kalman filters, against the Kalman "
+          "tracker on the same seeds")
+    kf = [r for r in head if r["job"]["seed"] in sweep_seeds]
+    print(table(SUMMARY_HEADER, [summary_row("Kalman, median", kf),
+                                 summary_row("particles, median", pf)]))  # fmt: skip
     print()
     print("2. hall, 10 people, default noise, stricter ground truths (the others don't "
           "care; ground truth 'coast'); medians over the seeds")
@@ -435,7 +458,7 @@ def main(argv=None) -> int:
         print()
     print(f"7. speed: StationaryPipeline.update on simulated hall scans "
           f"({sp['people']:.1f} people on average, median of 3 passes)")
-    for label in ("811", "720"):
+    for label in ("811", "720", "720 particles"):
         print(goal(f"{label} beams: scans/s (goal >= 200)", sp[label], sp[label] >= 200))
     print("  peer: none (no planar-laser people tracker on PyPI)")
     return 0

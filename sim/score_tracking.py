@@ -34,7 +34,9 @@ walls): people outside it, walking to or from a door and seen through it, are do
 as the ignore regions of MOTChallenge are; ``area=None`` scores everybody in view.
 
 The pipeline's parameters are `TRACKING_PARAMS` (tuned on simulated hall runs; the reasons
-are given there).
+are given there). With ``oracle_legs`` the pipeline's leg detector is replaced by the truth
+(every leg with a measured beam, at its centre plus the given noise): that scores the pairing
+and the tracker alone, and the difference to the detector's figures is what detection costs.
 
 The pipeline and its frames
 ---------------------------
@@ -1078,6 +1080,21 @@ def _check(threshold, max_occlusion) -> tuple[float, float]:
     return float(threshold), float(max_occlusion)
 
 
+def _check_tracker(tracker, params, oracle_legs) -> float | None:
+    """Check a user's tracker against the other arguments; return ``oracle_legs`` checked."""
+    oracle_legs = _check_oracle(oracle_legs)
+    if tracker is not None:
+        if params is not None:
+            raise ValueError("give params (for the pipeline) or tracker, not both")
+        if oracle_legs is not None:
+            raise ValueError("oracle_legs replaces the pipeline's leg detector; a tracker "
+                             "of your own has none")  # fmt: skip
+        if not callable(getattr(tracker, "update", None)):
+            raise TypeError(f"tracker must have an update(scan) method, got "
+                            f"{type(tracker).__name__}")
+    return oracle_legs
+
+
 def _check_oracle(sigma) -> float | None:
     if sigma is None:
         return None
@@ -1212,16 +1229,7 @@ def score_tracking(recording: Recording, *, params: PipelineParams | None = None
         raise TypeError(f"recording must be a sim.recording.Recording, got "
                         f"{type(recording).__name__}")  # fmt: skip
     threshold, max_occlusion = _check(threshold, max_occlusion)
-    oracle_legs = _check_oracle(oracle_legs)
-    if tracker is not None:
-        if params is not None:
-            raise ValueError("give params (for the pipeline) or tracker, not both")
-        if oracle_legs is not None:
-            raise ValueError("oracle_legs replaces the pipeline's leg detector; a tracker "
-                             "of your own has none")  # fmt: skip
-        if not callable(getattr(tracker, "update", None)):
-            raise TypeError(f"tracker must have an update(scan) method, got "
-                            f"{type(tracker).__name__}")
+    oracle_legs = _check_tracker(tracker, params, oracle_legs)
     if recording.num_scans == 0:
         raise ValueError("recording has no scans to score")
     meta = recording.metadata
@@ -1261,6 +1269,7 @@ def score_tracking(recording: Recording, *, params: PipelineParams | None = None
 def score_scenario(scenario: Scenario, *, params: PipelineParams | None = None,
                    threshold: float = 0.75, moving: bool | None = None,
                    max_occlusion: float = 1.0, area="walls", oracle_legs: float | None = None,
+                   tracker=None,
                    progress: Callable[[float], None] | None = None) -> TrackingReport:
     """Simulate a scenario and score the people pipeline on it as the scans come.
 
@@ -1271,7 +1280,7 @@ def score_scenario(scenario: Scenario, *, params: PipelineParams | None = None,
     ----------
     scenario : Scenario
         What to simulate (with a ``crowd``).
-    params, threshold, max_occlusion, area, oracle_legs
+    params, threshold, max_occlusion, area, oracle_legs, tracker
         As in `score_tracking`.
     moving : bool, optional
         As in `score_tracking`; by default ``not scenario.stationary``.
@@ -1285,7 +1294,7 @@ def score_scenario(scenario: Scenario, *, params: PipelineParams | None = None,
     if not isinstance(scenario, Scenario):
         raise TypeError(f"scenario must be a Scenario, got {type(scenario).__name__}")
     threshold, max_occlusion = _check(threshold, max_occlusion)
-    oracle_legs = _check_oracle(oracle_legs)
+    oracle_legs = _check_tracker(tracker, params, oracle_legs)
     moving = (not scenario.stationary) if moving is None else bool(moving)
     sim = Simulation(scenario)
     if sim.crowd is None:
@@ -1293,7 +1302,7 @@ def score_scenario(scenario: Scenario, *, params: PipelineParams | None = None,
     scorer = _Scorer(world=sim.spec.name, sensor=sim.lidar.name, params=params,
                      threshold=threshold, max_occlusion=max_occlusion,
                      mask=_map_mask(sim.spec) if moving else None, oracle_legs=oracle_legs,
-                     area=_scored_area(area, lambda: sim.spec))  # fmt: skip
+                     tracker=tracker, area=_scored_area(area, lambda: sim.spec))  # fmt: skip
     states: deque[PeopleState] = deque([sim.crowd.truth()], maxlen=64)
     every = max(1, round(scenario.physics_rate / scenario.odometry_rate))
     knots: deque[tuple[float, Pose2D]] = deque([(sim.time, sim.odometry.pose)], maxlen=16)

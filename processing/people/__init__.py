@@ -9,7 +9,8 @@ The stages, each usable on its own and all together in `StationaryPipeline`:
 * `pair_legs` (two legs or one into person detections);
 * `PeopleTracker` (constant-velocity Kalman filters, chi-square gating, Hungarian
   assignment, M-of-N confirmation, two leg sub-states per person), with `line_of_sight`
-  (is the scan seeing through a track, or is it occluded?);
+  (is the scan seeing through a track, or is it occluded?), and `ParticleTracker` (the same
+  with a particle filter per person);
 * `learn_movement_graph` (the graph of paths people walk, with turning probabilities).
 """
 
@@ -24,6 +25,7 @@ from processing.people.movement_graph import (
     score_movement_graph,
 )
 from processing.people.pairing import PairingParams, PersonDetections, pair_legs
+from processing.people.particle import ParticleTracker
 from processing.people.pipeline import PipelineOutput, PipelineParams, StationaryPipeline
 from processing.people.segmentation import Clusters, cluster_scan, group_consecutive
 from processing.people.sight import OCCLUDED, SEEN_THROUGH, UNKNOWN, line_of_sight
@@ -43,6 +45,7 @@ __all__ = [
     "MapStaticMask",
     "MovementGraph",
     "PairingParams",
+    "ParticleTracker",
     "PeopleTracker",
     "PersonDetections",
     "PipelineOutput",

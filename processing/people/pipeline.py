@@ -160,6 +160,9 @@ class StationaryPipeline:
         ``leg_detector(clusters, scan, pose) -> LegDetections``: replaces `detect_legs`
         (e.g. a learned classifier of the clusters; `sim.score_tracking` plugs in the
         simulator's true legs to score the tracker alone). Positions in the clusters' frame.
+    tracker : PeopleTracker, optional
+        The tracker (default: ``PeopleTracker(params.tracker)``), e.g. a
+        `processing.people.particle.ParticleTracker`; it is reset with the pipeline.
 
     Examples
     --------
@@ -184,6 +187,7 @@ class StationaryPipeline:
         *,
         static_mask: Callable[[Scan, Pose2D], np.ndarray] | None = None,
         leg_detector: Callable[[Clusters, Scan, Pose2D], LegDetections] | None = None,
+        tracker: PeopleTracker | None = None,
     ) -> None:
         params = PipelineParams() if params is None else params
         if not isinstance(params, PipelineParams):
@@ -195,8 +199,10 @@ class StationaryPipeline:
         self._params = params
         self._static_mask = static_mask
         self._leg_detector = leg_detector
+        if tracker is not None and not isinstance(tracker, PeopleTracker):
+            raise TypeError(f"tracker must be a PeopleTracker, got {type(tracker).__name__}")
         self._background = BackgroundModel(params.background)
-        self._tracker = PeopleTracker(params.tracker)
+        self._tracker = PeopleTracker(params.tracker) if tracker is None else tracker
 
     @property
     def params(self) -> PipelineParams:

@@ -339,7 +339,7 @@ class PeopleTracker:
         hit = np.zeros(n_t, dtype=bool)
         hit[rows] = True
         if rows.size:
-            self._kalman_update(rows, z[cols], rvar[cols])
+            self._measure(rows, z[cols], rvar[cols])
             for t, d in zip(rows.tolist(), cols.tolist(), strict=True):
                 self._update_legs(t, det.legs[d])
         free = np.ones(z.shape[0], dtype=bool)
@@ -438,7 +438,7 @@ class PeopleTracker:
             rv.append(p.measurement_sigma**2 if mine.size == 2 else p.single_leg_sigma**2)
         if rows:
             r = np.array(rows, dtype=np.int64)
-            self._kalman_update(r, np.array(zs), np.array(rv))
+            self._measure(r, np.array(zs), np.array(rv))
             for t, lz in zip(rows, leg_z, strict=True):
                 self._update_legs(t, lz)
         rest = np.flatnonzero((owner < 0) & starts)
@@ -595,6 +595,16 @@ class PeopleTracker:
     def _predict(self, dt: float) -> None:
         if dt <= 0.0 or self._x.shape[0] == 0:
             return
+        self._predict_state(dt)
+        p = self._p
+        self._legs += dt * self._x[:, None, 2:]
+        self._lvar += (p.leg_speed_sigma * dt) ** 2
+        lost = self._lvar > p.max_leg_sigma**2
+        self._lvar[lost] = np.inf
+        self._legs[lost] = np.nan
+
+    def _predict_state(self, dt: float) -> None:
+        """The constant-velocity prediction of ``[x, y, vx, vy]`` and its covariance."""
         p = self._p
         x = self._x
         x[:, :2] += dt * x[:, 2:]
@@ -612,11 +622,6 @@ class PeopleTracker:
         P[:, :2, 2:] = nb + q * dt**2 / 2.0 * eye
         P[:, 2:, :2] = np.swapaxes(P[:, :2, 2:], 1, 2)
         P[:, 2:, 2:] = c + q * dt * eye
-        self._legs += dt * x[:, None, 2:]
-        self._lvar += (p.leg_speed_sigma * dt) ** 2
-        lost = self._lvar > p.max_leg_sigma**2
-        self._lvar[lost] = np.inf
-        self._legs[lost] = np.nan
 
     def _associate(self, z: np.ndarray, rvar: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         n_t, n_d = self._x.shape[0], z.shape[0]
@@ -634,7 +639,8 @@ class PeopleTracker:
         cost = d2 + np.log(det)
         return _gated_assignment(cost, d2 <= self._p.gate)
 
-    def _kalman_update(self, rows: np.ndarray, z: np.ndarray, rvar: np.ndarray) -> None:
+    def _measure(self, rows: np.ndarray, z: np.ndarray, rvar: np.ndarray) -> None:
+        """Kalman update of the tracks ``rows`` with positions ``z`` of variance ``rvar``."""
         x = self._x[rows]
         P = self._P[rows]
         R = rvar[:, None, None] * np.eye(2)

@@ -18,10 +18,10 @@ from processing.people.tracker import Track
 DT = 0.1
 
 
-def run(truth, *, noise=0.03, seed=0, drop=None, clutter=0, params=None):
+def run(truth, *, noise=0.03, seed=0, drop=None, clutter=0, params=None, tracker=None):
     """truth: (F, P, 2) positions (nan = absent). Returns MOT metrics and the last tracks."""
     rng = np.random.default_rng(seed)
-    tr = PeopleTracker(params)
+    tr = PeopleTracker(params) if tracker is None else tracker
     frames = []
     tracks = []
     for f in range(truth.shape[0]):
