@@ -139,7 +139,8 @@ def _parser() -> argparse.ArgumentParser:
                         "taking a LocalizerContext, or an object following "
                         "processing.localization.Localizer)")
     r.add_argument("--tracker", default=None, metavar="NAME",
-                   help="score a people tracker: 'default' (the people pipeline), or "
+                   help="score a people tracker: 'default' (the people pipeline), "
+                        "'particle' (the same with a particle filter per person), or "
                         "module:attr (an object with update(scan) -> tracks, a class or "
                         "factory building one, or PipelineParams)")
     r.add_argument("--filter", default=None, metavar="NAME",

@@ -28,7 +28,8 @@ An algorithm is given by a built-in name or an import path ``"package.module:att
   arguments when it takes none) for every seed, or an object following
   `processing.localization.Localizer` (reset for every seed);
 * tracker (`tracker_choice`): ``"default"`` (the people pipeline with
-  `sim.score_tracking.TRACKING_PARAMS`), a `processing.people.PipelineParams` (the pipeline
+  `sim.score_tracking.TRACKING_PARAMS`), ``"particle"`` (the same with a
+  `processing.people.ParticleTracker`), a `processing.people.PipelineParams` (the pipeline
   with those parameters), a class or factory called with no arguments for every seed, or
   an object with ``update(scan) -> tracks`` (its ``reset()``, when it has one, is called
   before every seed); see `sim.score_tracking.score_tracking` for what tracks are;
@@ -63,7 +64,7 @@ import numpy as np
 
 from processing.localization import Estimate, Localizer
 from processing.metrics.filters import range_rms, score_outlier_removal
-from processing.people import PipelineParams
+from processing.people import ParticleTracker, PipelineParams, StationaryPipeline
 from processing.types import Scan
 from sim.recording import Recording
 from sim.scenario import Scenario, run
@@ -92,6 +93,16 @@ FEATURES_EVERY = 4
 
 #: Name of the built-in tracker (the people pipeline with ``TRACKING_PARAMS``).
 DEFAULT_TRACKER = "default"
+#: Name of the built-in particle-filter tracker (the same pipeline, a `ParticleTracker`).
+PARTICLE_TRACKER = "particle"
+
+
+def _particle_pipeline() -> StationaryPipeline:
+    """The people pipeline with ``TRACKING_PARAMS`` and 300 particles per person (seed 0)."""
+    from sim.score_tracking import TRACKING_PARAMS
+
+    return StationaryPipeline(TRACKING_PARAMS, tracker=ParticleTracker(
+        TRACKING_PARAMS.tracker, n_particles=300, rng=0))  # fmt: skip
 
 
 class PluginError(ValueError):
@@ -259,7 +270,7 @@ class _GuardedLocalizer:
 
 
 def tracker_choice(text: str) -> Algorithm:
-    """A ``--tracker`` argument: ``"default"`` or ``module:attribute``.
+    """A ``--tracker`` argument: ``"default"``, ``"particle"`` or ``module:attribute``.
 
     Raises
     ------
@@ -271,8 +282,11 @@ def tracker_choice(text: str) -> Algorithm:
     if ":" not in text:
         if text == DEFAULT_TRACKER:
             return Algorithm("tracker", text, None, True)
-        raise PluginError(f"{arg} {text}: unknown tracker; the built-in one is "
-                          f"{DEFAULT_TRACKER!r}, or give an import path module:Class")
+        if text == PARTICLE_TRACKER:
+            return Algorithm("tracker", text, _particle_pipeline, True, per_seed=True)
+        raise PluginError(f"{arg} {text}: unknown tracker; the built-in ones are "
+                          f"{DEFAULT_TRACKER!r} and {PARTICLE_TRACKER!r}, or give an import "
+                          "path module:Class")
     obj = load_object(text, argument=arg)
     if isinstance(obj, PipelineParams):
         return Algorithm("tracker", text, obj, False)
@@ -909,7 +923,8 @@ def _run_tracker(alg: Algorithm, recording: Recording, spec, seed: int, fail):
         fail("tracker", alg.name, seed, None, f"construction: {type(exc).__name__}: {exc}")
         return None, False
     try:
-        return score_tracking(recording, params=params, tracker=obj, spec=spec), obj is None
+        report = score_tracking(recording, params=params, tracker=obj, spec=spec)
+        return report, obj is None or isinstance(value, StationaryPipeline)
     except _StepError as exc:
         fail("tracker", alg.name, seed, exc.step, str(exc))
     except (TypeError, ValueError) as exc:

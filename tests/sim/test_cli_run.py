@@ -151,6 +151,21 @@ def test_user_localizer_and_tracker_over_two_seeds_with_json(tmp_path, capsys):
     assert doc["failures"] == []
 
 
+def test_the_builtin_particle_tracker_is_scored_with_its_detections(tmp_path, capsys):
+    out_json = tmp_path / "scores.json"
+    # 30 s: the background trains on the first 150 scans (27 s at 5.5 Hz).
+    argv = ["run", "--duration", "30", "--sensor", "rplidar_a1", "--people", "3",
+            "--no-progress", "--tracker", "particle", "--json", str(out_json)]  # fmt: skip
+    assert main(argv) == 0
+    line = next(ln for ln in capsys.readouterr().out.splitlines() if ln.startswith("particle"))
+    assert "1/1" in line
+    (alg,) = [a for a in json.loads(out_json.read_text())["algorithms"] if a["kind"] == "tracker"]
+    assert alg["name"] == "particle" and alg["source"] == "built-in"
+    m = alg["metrics"]
+    assert m["frames"]["values"][0] > 0 and math.isfinite(m["mota"]["values"][0])
+    assert "person_ap_0.5" in m  # the pipeline's detections are scored with it
+
+
 def test_failing_algorithms_are_named_and_the_others_kept(capsys):
     argv = [*SHORT, "--localizer", "dead_reckoning"]
     for name in ("RaisingLocalizer", "TupleLocalizer", "NanLocalizer"):
