@@ -273,13 +273,13 @@ def seed_table(runs: list[dict]) -> str:
 
 
 def goal(name: str, value: float, ok: bool) -> str:
-    return f"  {name:<44s} {value:10.3f}   {'MET' if ok else 'MISSED'}"
+    return f"  {name:<50s} {value:10.3f}   {'MET' if ok else 'MISSED'}"
 
 
 def speed(duration: float) -> dict:
     """Scans per second of StationaryPipeline.update on simulated hall scans (this process).
 
-    ``"720 particles"``: the central 720 beams with the particle-filter tracker.
+    ``"720 beams, particle filter"``: the central 720 beams with the particle-filter tracker.
     """
     rec = run(TRACKING_SCENARIO.replace(duration=duration, seed=11))
     scans = list(rec.scans())
@@ -290,8 +290,8 @@ def speed(duration: float) -> dict:
     out = {}
     params = dataclasses.replace(TRACKING_PARAMS, background=dataclasses.replace(
         TRACKING_PARAMS.background, train_scans=30))
-    for label, seq, particles in (("811", scans, 0), ("720", central, 0),
-                                  ("720 particles", central, PARTICLES)):  # fmt: skip
+    for label, seq, particles in (("811 beams", scans, 0), ("720 beams", central, 0),
+                                  ("720 beams, particle filter", central, PARTICLES)):  # fmt: skip
         rates = []
         for _ in range(3):
             pf = ParticleTracker(params.tracker, n_particles=particles) if particles else None
@@ -458,8 +458,8 @@ def main(argv=None) -> int:
         print()
     print(f"7. speed: StationaryPipeline.update on simulated hall scans "
           f"({sp['people']:.1f} people on average, median of 3 passes)")
-    for label in ("811", "720", "720 particles"):
-        print(goal(f"{label} beams: scans/s (goal >= 200)", sp[label], sp[label] >= 200))
+    for label in ("811 beams", "720 beams", "720 beams, particle filter"):
+        print(goal(f"{label}: scans/s (goal >= 200)", sp[label], sp[label] >= 200))
     print("  peer: none (no planar-laser people tracker on PyPI)")
     return 0
 
