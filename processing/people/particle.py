@@ -79,8 +79,14 @@ class ParticleTracker(PeopleTracker):
         return self._n
 
     def particles(self) -> np.ndarray:
-        """The particles of the live tracks (in id order), ``[x, y, vx, vy]``, shape (T, N, 4)."""
-        out = self._q.copy()
+        """The particles of the live tracks (in the order of `tracks`), ``[x, y, vx, vy]``.
+
+        Returns
+        -------
+        numpy.ndarray, shape (T, N, 4)
+            Metres and m/s, read-only.
+        """
+        out = self._q[np.argsort(self._id, kind="stable")]
         out.flags.writeable = False
         return out
 

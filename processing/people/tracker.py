@@ -573,7 +573,8 @@ class PeopleTracker:
     def tracks(self) -> list[Track]:
         """All live tracks after the last update, ordered by id."""
         out = []
-        for t in range(self._x.shape[0]):
+        # (a relinked track takes an older id than the tracks started before it)
+        for t in np.argsort(self._id, kind="stable").tolist():
             lv = self._lvar[t]
             out.append(
                 Track(

@@ -185,3 +185,18 @@ def test_validation():
     with pytest.raises(TypeError, match="params must be a TrackerParams"):
         PeopleTracker(PairingParams())
     assert math.isclose(TrackerParams(gate_probability=0.95).gate, 5.991464547107979)
+
+
+def test_tracks_are_ordered_by_id_after_a_relink():
+    params = TrackerParams(max_misses=5, relink_time=3.0)
+    tr = PeopleTracker(params)
+    a = line([0.0, 0.0], [1.0, 0.0], 60)
+    b = line([0.0, 5.0], [1.0, 0.0], 60)
+    for f in range(60):
+        # a is lost from frame 20 to 34 and found again (relinked, id 1) after b (id 2) started
+        z = [b[f]] if f >= 10 else []
+        if not 20 <= f < 35:
+            z.append(a[f])
+        tracks = tr.update(PersonDetections.from_positions(np.array(z).reshape(-1, 2)), f * DT)
+    assert [t.id for t in tracks] == [1, 2]
+    assert tracks[0].position[1] < 1.0  # id 1 is a's track again
