@@ -48,7 +48,7 @@ nothing is timed against a peer here (``benchmarks/people.py`` times the MOT met
 py-motmetrics when it is installed).
 
 Runs are spread over two processes (episodes in parallel); the speed is measured afterwards in
-this process alone. Run: ``.venv/bin/python benchmarks/tracking_sim.py`` (about 8 minutes;
+this process alone. Run: ``.venv/bin/python benchmarks/tracking_sim.py`` (about 11 minutes;
 ``--quick``: 1-minute runs, 2 seeds, 5-minute junction runs).
 """
 
