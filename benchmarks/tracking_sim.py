@@ -70,7 +70,9 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 import worlds
 from processing.people import (
+    LegDetections,
     ParticleTracker,
+    PeopleTracker,
     PipelineParams,
     StationaryPipeline,
     learn_movement_graph,
@@ -144,6 +146,8 @@ def hall_job(job: dict) -> dict:
     else:
         rep = score_scenario(scenario, params=params, oracle_legs=job.get("oracle"))
     out = {"job": job, "occlusion": dict(rep.occlusion), "frames": rep.n_frames}
+    if job.get("oracle"):
+        out["floor"] = estimation_floor(rep, params, job["oracle"], job["seed"])
     for name, m in rep.mot.items():
         out[name] = {"mota": m.mota, "motp": m.motp, "idf1": m.idf1,
                      "sw5": rep.switches_per_5min(name),
@@ -166,6 +170,53 @@ def hall_job(job: dict) -> dict:
     beams = rep.truth["leg_beams"].max(axis=1)
     vis = rep.truth["status"] == VISIBLE
     out["resolvable"] = float(np.mean(beams[vis] >= 2)) if vis.any() else math.nan
+    return out
+
+
+def estimation_floor(report, params: PipelineParams, sigma: float, seed: int) -> dict:
+    """MOTP of the tracker's filters with association solved: each person tracked alone.
+
+    Every person of ``report`` gets a `processing.people.PeopleTracker` of its own (the
+    ``params``), fed frame by frame with only that person's true legs (those with a measured
+    beam, plus Gaussian noise ``sigma`` from a generator seeded with ``seed``), so that no
+    leg can go to a wrong track. In each scored frame (``VISIBLE`` or ``OCCLUDED``) the
+    person's confirmed track nearest its centre is matched when within the report's match
+    distance. Returns the mean match distance (metres) of the frames with both legs
+    visible (``"two"``), one (``"one"``), none (``"occluded"``) and all (``"all"``), the
+    share of scored frames matched (``"matched"``), and the mean distance of the
+    noise-free midpoint of two visible legs from the body centre (``"midpoint"``): the swing
+    of the legs about the body over a step, which a constant-velocity filter can only
+    smooth.
+    """
+    truth = report.truth
+    rng = np.random.default_rng(seed)
+    frame = truth.frame_index
+    ids, status, beams = truth["id"], truth["status"], truth["leg_beams"]
+    legs, centre = truth["legs"], truth["centre"]
+    dist = {"two": [], "one": [], "occluded": []}
+    scored = matched = 0
+    for person in np.unique(ids).tolist():
+        tracker = PeopleTracker(params.tracker)
+        for row in np.flatnonzero(ids == person).tolist():
+            seen = beams[row] > 0
+            z = legs[row][seen] + rng.normal(0.0, sigma, (int(seen.sum()), 2))
+            tracks = tracker.update_legs(
+                LegDetections.from_positions(z, n_points=beams[row][seen]),
+                float(report.stamps[frame[row]]), params.pairing)  # fmt: skip
+            if status[row] not in (VISIBLE, OCCLUDED):
+                continue
+            scored += 1
+            d = min((math.dist(t.position, centre[row]) for t in tracks if t.confirmed),
+                    default=math.inf)  # fmt: skip
+            if d <= report.threshold:
+                matched += 1
+                n = int(seen.sum()) if status[row] == VISIBLE else 0
+                dist[("occluded", "one", "two")[n]].append(d)
+    both = (beams > 0).all(axis=1) & (status == VISIBLE)
+    out = {k: float(np.mean(v)) if v else math.nan for k, v in dist.items()}
+    out["all"] = float(np.mean(np.concatenate(list(dist.values())))) if matched else math.nan
+    out["matched"] = matched / scored if scored else math.nan
+    out["midpoint"] = float(np.mean(np.hypot(*(legs[both].mean(axis=1) - centre[both]).T)))
     return out
 
 
@@ -372,6 +423,16 @@ def main(argv=None) -> int:
           f"with a measured beam, {ORACLE_SIGMA:g} m noise) in place of the leg detector "
           "(score_scenario(oracle_legs=...)): pairing and tracking alone")
     print(seed_table(oracle))
+    fl = [r["floor"] for r in oracle]
+    print("1b'. the estimation floor: each person tracked alone from its own true legs (the "
+          "same noise and tracker parameters; no leg can go to a wrong track), medians: "
+          f"MOTP {fmt(med(f['all'] for f in fl))} m (both legs visible "
+          f"{fmt(med(f['two'] for f in fl))}, one {fmt(med(f['one'] for f in fl))}, "
+          f"occluded {fmt(med(f['occluded'] for f in fl))}), "
+          f"{fmt(100 * med(f['matched'] for f in fl), 1)} % of the scored person-scans "
+          "matched; the midpoint of two visible true legs lies "
+          f"{fmt(med(f['midpoint'] for f in fl))} m from the body centre on average (the "
+          "legs swing about the body over a step)")
     print()
     pf = pick(particles=(PARTICLES, None))
     print(f"1c. the particle-filter tracker (ParticleTracker, {PARTICLES} particles per "
