@@ -239,7 +239,12 @@ TRACKING_SCENARIO = Scenario(
 #:   readings in one mode keeps that surface as background even when "no return" is more
 #:   frequent (the glass facade returns in only 3-10 % of the scans from the pillar: as
 #:   "no return" background each of its returns was a foreground point, a one-beam "leg"
-#:   10-11 m away, and the largest source of false tracks); each beam is judged on its own
+#:   10-11 m away, and the largest source of false tracks), provided those returns are
+#:   spread over half the training span or more (``min_return_span``: else a passer-by on a
+#:   beam that sees nothing beyond, through a door or the glass, became a "ghost" background
+#:   for 56-100 of the 172 such beams, hiding the people there until the gliding background
+#:   removed it a minute or two later; MOTA 0.886 against 0.875 with 640 fewer misses, hall,
+#:   seeds 0-3, 90 s); each beam is judged on its own
 #:   (``edge_beams=0``: requiring a reading to be in front of its neighbours' background
 #:   too, against the mixed pixels at the depth edges of pillars and the desk, lost 3-4 %
 #:   of the visible legs, most of them farther than 6 m: MOTA 0.853 against 0.875, hall,
@@ -278,7 +283,8 @@ TRACKING_SCENARIO = Scenario(
 #:   track; 166 switches against 187, 1,408 false positives against 1,906, MOTA 0.875
 #:   against 0.866, IDF1 0.721 against 0.732).
 TRACKING_PARAMS = PipelineParams(
-    background=BackgroundParams(train_scans=150, adopt_fraction=0.1, min_return_fraction=0.03),
+    background=BackgroundParams(train_scans=150, adopt_fraction=0.1, min_return_fraction=0.03,
+                                min_return_span=0.5),
     legs=LegParams(min_points=1, count_factor=4.0),
     pairing=PairingParams(max_pair_distance=0.9),
     tracker=TrackerParams(accel_noise=0.3, measurement_sigma=0.12, single_leg_sigma=0.3,

@@ -122,6 +122,14 @@ class BackgroundParams:
         more frequent (a glass facade or dark fabric at the range limit that returns in a
         third of the scans: its returns are background, not foreground flicker; 1: the
         more frequent wins).
+    min_return_span : float
+        For the robust fit, in [0, 1]: such a surface, seen less often than "no return",
+        is background only when its readings are spread over at least this fraction of the
+        training span (from the first scan with a reading in its mode window to the last).
+        A glass facade returns now and then all through the span; a passer-by on a beam
+        that sees nothing beyond returns a few scans in a row, and would otherwise become a
+        "ghost" background that hides people there until the gliding background removes
+        it (0: not looked at).
     edge_beams : int
         Mixed pixels at depth edges, >= 0: a reading is foreground only when it is shorter
         than the foreground threshold of its own beam *and* of the ``edge_beams`` beams on
@@ -153,6 +161,7 @@ class BackgroundParams:
     removal_fraction: float = 0.9
     edge_beams: int = 0
     min_return_fraction: float = 1.0
+    min_return_span: float = 0.0
 
     def __post_init__(self) -> None:
         if self.method not in _METHODS:
@@ -172,6 +181,10 @@ class BackgroundParams:
         object.__setattr__(self, "edge_beams", check_int(self.edge_beams, "edge_beams", 0))
         object.__setattr__(self, "min_return_fraction", check_range(
             self.min_return_fraction, "min_return_fraction", 0.0, 1.0))  # fmt: skip
+        span = check_nonnegative(self.min_return_span, "min_return_span")
+        if span > 1.0:
+            raise ValueError(f"min_return_span must be in [0, 1], got {span}")
+        object.__setattr__(self, "min_return_span", span)
 
 
 class BackgroundModel:
@@ -275,7 +288,7 @@ class BackgroundModel:
         self._n_train = 0
         self._angles: np.ndarray | None = None
         self._counts: np.ndarray | None = None
-        self._sums = self._sumsq = None
+        self._sums = self._sumsq = self._first = self._last = None
         self._no_return = self._n = self._s1 = self._s2 = None
         self._mu = self._sigma = self._known = None
         self._cand_active = self._cand_anchor = self._cand_t0 = None
@@ -306,6 +319,8 @@ class BackgroundModel:
             self._counts = np.zeros((n_beams, n_bins), dtype=np.int64)
             self._sums = np.zeros((n_beams, n_bins))
             self._sumsq = np.zeros((n_beams, n_bins))
+            self._first = np.full((n_beams, n_bins), np.iinfo(np.int64).max, dtype=np.int64)
+            self._last = np.full((n_beams, n_bins), -1, dtype=np.int64)
             self._no_return = np.zeros(n_beams, dtype=np.int64)
             self._n = np.zeros(n_beams, dtype=np.int64)
             self._s1 = np.zeros(n_beams)
@@ -321,6 +336,8 @@ class BackgroundModel:
         self._counts.ravel()[flat] += 1
         self._sums.ravel()[flat] += rf
         self._sumsq.ravel()[flat] += rf * rf
+        np.minimum.at(self._first.ravel(), flat, self._n_train)
+        self._last.ravel()[flat] = self._n_train
         self._n[beams] += 1
         self._s1[beams] += rf
         self._s2[beams] += rf * rf
@@ -339,28 +356,29 @@ class BackgroundModel:
             inf_bg = self._no_return >= p.no_return_fraction * np.maximum(n_total, 1)
         else:
             c = self._counts
+            rows = np.arange(c.shape[0])
+            half = math.ceil(p.robust_window / p.bin_width)
             smooth = c.astype(np.float64)
             smooth[:, 1:] += c[:, :-1]
             smooth[:, :-1] += c[:, 1:]
-            n_bins = c.shape[1]
-            mode = n_bins - 1 - np.argmax(smooth[:, ::-1], axis=1)
-            half = math.ceil(p.robust_window / p.bin_width)
-            lo = np.maximum(mode - half, 0)
-            hi = np.minimum(mode + half, n_bins - 1) + 1
-            rows = np.arange(c.shape[0])
-
-            def window(a):
-                cs = np.zeros((a.shape[0], n_bins + 1))
-                np.cumsum(a, axis=1, out=cs[:, 1:])
-                return cs[rows, hi] - cs[rows, lo]
-
-            wn = window(c)
-            ws = window(self._sums)
-            wq = window(self._sumsq)
+            mode = _farthest_argmax(smooth)
+            spread = np.ones(c.shape[0], dtype=bool)
+            if p.min_return_span > 0:
+                # Where "no return" is the more frequent, the mode is the fullest window whose
+                # readings are spread over enough of the training span.
+                first, last = _window_extent(self._first, self._last, half)
+                ok = last - first + 1 >= p.min_return_span * self._n_train
+                minority = self._no_return >= _window_sum(c, mode, half)
+                mode = np.where(minority, _farthest_argmax(np.where(ok, smooth, -1.0)), mode)
+                spread = ~minority | ok[rows, mode]
+            wn = _window_sum(c, mode, half)
+            ws = _window_sum(self._sums, mode, half)
+            wq = _window_sum(self._sumsq, mode, half)
             safe = np.maximum(wn, 1.0)
             mu = ws / safe
             var = np.maximum(wq / safe - mu * mu, 0.0) * wn / np.maximum(wn - 1.0, 1.0)
-            inf_bg = (self._no_return >= wn) & (wn < p.min_return_fraction * n_total)
+            sparse = (wn < p.min_return_fraction * n_total) | ~spread
+            inf_bg = (self._no_return >= wn) & sparse
         mu = np.where(inf_bg, np.inf, mu)
         sigma = np.where(inf_bg, 0.0, np.sqrt(var))
         self._mu = np.where(known, mu, np.nan)
@@ -518,3 +536,30 @@ class BackgroundModel:
             self._known[idx] = True
             shorter = shorter & ~adopt
         return shorter
+
+
+def _farthest_argmax(a: np.ndarray) -> np.ndarray:
+    """Column of each row's largest value, ties to the last (the farthest bin)."""
+    return a.shape[1] - 1 - np.argmax(a[:, ::-1], axis=1)
+
+
+def _window_sum(a: np.ndarray, centre: np.ndarray, half: int) -> np.ndarray:
+    """Sum of each row of ``a`` over the columns ``centre - half .. centre + half`` (clipped)."""
+    n_bins = a.shape[1]
+    cs = np.zeros((a.shape[0], n_bins + 1))
+    np.cumsum(a, axis=1, out=cs[:, 1:])
+    rows = np.arange(a.shape[0])
+    lo = np.maximum(centre - half, 0)
+    hi = np.minimum(centre + half, n_bins - 1) + 1
+    return cs[rows, hi] - cs[rows, lo]
+
+
+def _window_extent(first: np.ndarray, last: np.ndarray, half: int) -> tuple[np.ndarray, np.ndarray]:
+    """Earliest ``first`` and latest ``last`` of the columns within ``half`` of each column."""
+    lo, hi = first.copy(), last.copy()
+    for k in range(1, half + 1):
+        lo[:, k:] = np.minimum(lo[:, k:], first[:, :-k])
+        lo[:, :-k] = np.minimum(lo[:, :-k], first[:, k:])
+        hi[:, k:] = np.maximum(hi[:, k:], last[:, :-k])
+        hi[:, :-k] = np.maximum(hi[:, :-k], last[:, k:])
+    return lo, hi

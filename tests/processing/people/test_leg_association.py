@@ -158,6 +158,46 @@ def test_a_surface_returning_in_a_few_scans_can_be_background():
     assert fg[0.03] == [45]
     with pytest.raises(ValueError, match="min_return_fraction"):
         BackgroundParams(min_return_fraction=0.0)
+    # The glass returns all through the training span: still background with a span rule.
+    bg = BackgroundModel(BackgroundParams(train_scans=100, min_return_fraction=0.03,
+                                          min_return_span=0.5))  # fmt: skip
+    for i, r in enumerate(frames):
+        bg.train(scan(r, 0.1 * i))
+    assert np.isfinite(bg.mu[40:50]).all()
+
+
+def test_a_passer_by_on_a_beam_that_sees_nothing_is_no_background():
+    """Returns a few scans in a row, where the beam otherwise sees nothing, are a passer-by:
+    with ``min_return_span`` they do not become a "ghost" background hiding people there,
+    and a glass pane behind them that returns now and then all through the span is the
+    background even when the passer-by returned more often."""
+    frames = []
+    for i in range(100):
+        r = np.full(N, 4.0)
+        r[40:50] = np.inf  # a door: nothing within range beyond it
+        r[50:60] = 12.0 if i % 12 == 5 else np.inf  # a glass pane at 12 m, in 8 of the scans
+        if 30 <= i < 40:  # somebody walks through the door and past the glass for 10 scans
+            r[44:47] = r[54:57] = 8.0 + 0.005 * i
+        frames.append(r)
+    mu = {}
+    for span in (0.0, 0.5):
+        bg = BackgroundModel(BackgroundParams(train_scans=100, min_return_fraction=0.03,
+                                              min_return_span=span))  # fmt: skip
+        for i, r in enumerate(frames):
+            bg.train(scan(r, 0.1 * i))
+        mu[span] = bg.mu
+        probe = np.full(N, 4.0)
+        probe[40:50] = np.inf
+        probe[50:60] = 12.0
+        probe[45] = probe[55] = 10.0  # the next person, in the door and before the glass
+        fg = np.flatnonzero(bg.foreground(scan(probe, 20.0))).tolist()
+        assert fg == ([] if span == 0.0 else [45, 55])
+    assert np.allclose(mu[0.0][[44, 45, 46, 54, 55, 56]], 8.17, atol=0.03)  # the ghosts
+    assert np.isinf(mu[0.5][40:50]).all()
+    assert np.allclose(mu[0.5][50:60], 12.0, atol=0.05)
+    for bad in (-0.1, 1.5):
+        with pytest.raises(ValueError, match="min_return_span"):
+            BackgroundParams(min_return_span=bad)
     with pytest.raises(ValueError, match="edge_beams"):
         BackgroundParams(edge_beams=-1)
 
