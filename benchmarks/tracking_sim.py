@@ -12,7 +12,9 @@ the scans; the scores come from the simulator's ground truth. Printed:
    (MOTA >= 0.90, MOTP <= 0.10 m, at most one identity switch per 5 minutes);
 1b. the same runs with the simulator's true legs in place of the leg detector
    (``oracle_legs``, 4 cm noise): the pairing and the tracker alone, and so what detection
-   costs;
+   costs; and the estimation floor (`estimation_floor`): each person tracked alone from its
+   own true legs, so that no leg can go to a wrong track, and how far the midpoint of the
+   two legs lies from the body centre;
 1c. the particle-filter tracker (`processing.people.ParticleTracker`) in place of the Kalman
    filters, on three of the seeds;
 2. the same for stricter ground truths, which show where the sensor's resolution ends:
