@@ -271,7 +271,11 @@ TRACKING_SCENARIO = Scenario(
 #:   1.0 m position sigma) removed a few deaths but added more false positives than it saved;
 #:   instead a track confirmed within the gate of a track deleted up to 3 s before takes its
 #:   id (``relink_time``: a track that died during an occlusion and was born again was the
-#:   largest class of identity switches);
+#:   largest class of identity switches), when it lies within 3 m of the old track's
+#:   constant-velocity prediction (``relink_max_jump``: the gate alone, widened by seconds
+#:   of velocity uncertainty, relinked tracks up to 6-8 m away, most of them to another
+#:   person: IDF1 0.684 against 0.662 with 988 switches against 985, hall, seeds 0-4,
+#:   300 s; 2 m gave IDF1 0.693 but 1,000 switches);
 #: * line of sight: a track the scan sees through (every beam within 0.2 m of its bearing
 #:   returns from 0.5 m or more beyond it) for more than one scan since its last detection
 #:   is deleted (``max_seen_through``): most false positives were tracks left behind by
@@ -290,8 +294,8 @@ TRACKING_PARAMS = PipelineParams(
     tracker=TrackerParams(accel_noise=0.3, measurement_sigma=0.12, single_leg_sigma=0.3,
                           spawn_min_distance=0.7, confirm_hits=4, confirm_window=6,
                           max_misses=15, max_position_sigma=0.6, spawn_min_points=2,
-                          relink_time=3.0, leg_offset_along=0.3, leg_offset_across=0.22,
-                          max_seen_through=1, confirmed_first=True),
+                          relink_time=3.0, relink_max_jump=3.0, leg_offset_along=0.3,
+                          leg_offset_across=0.22, max_seen_through=1, confirmed_first=True),
     leg_association=True,
     drop_shadows=True,
     sight_half_width=0.2,

@@ -112,6 +112,11 @@ class TrackerParams:
         A newly confirmed track that continues a confirmed track deleted at most this long
         ago (within the gate of its prediction) takes the deleted track's id, seconds, >= 0
         (0: never; see `PeopleTracker` step 8).
+    relink_max_jump : float or None
+        A relinked track must also lie within this distance of the deleted track's
+        constant-velocity prediction, metres, > 0 (``None``: the gate alone). After seconds
+        of coasting the gate grows with the velocity's uncertainty to metres, wider than a
+        person walks off a straight line in that time.
     max_seen_through : int or None
         With a line of sight (the ``sight`` argument of the updates), a track is deleted
         when, since its last detection, more than this many scans saw through its predicted
@@ -156,6 +161,7 @@ class TrackerParams:
     relink_time: float = 0.0
     max_seen_through: int | None = None
     confirmed_first: bool = False
+    relink_max_jump: float | None = None
 
     def __post_init__(self) -> None:
         for name in ("accel_noise", "measurement_sigma", "single_leg_sigma", "init_speed_sigma",
@@ -177,6 +183,9 @@ class TrackerParams:
         object.__setattr__(self, "max_misses", check_int(self.max_misses, "max_misses", 0))
         object.__setattr__(self, "confirmed_first",
                            check_bool(self.confirmed_first, "confirmed_first"))  # fmt: skip
+        if self.relink_max_jump is not None:
+            object.__setattr__(self, "relink_max_jump",
+                               check_positive(self.relink_max_jump, "relink_max_jump"))  # fmt: skip
         if self.max_seen_through is not None:
             object.__setattr__(self, "max_seen_through",
                                check_int(self.max_seen_through, "max_seen_through", 0))  # fmt: skip
@@ -540,7 +549,8 @@ class PeopleTracker:
         A confirmed track deleted at most ``relink_time`` seconds ago is predicted (constant
         velocity, from its last update) to the newly confirmed track's stamp; when the new
         track's position lies within the gate of the difference (covariance: the sum of the
-        two position covariances), the new track takes the old id (nearest first). The
+        two position covariances), and within ``relink_max_jump`` of it when that is set,
+        the new track takes the old id (nearest first). The
         person was lost and found again: a fragmentation, not a new identity (the linking
         of track fragments, cf. C. Huang, B. Wu and R. Nevatia, "Robust object tracking by
         hierarchical association of detection responses", ECCV 2008).
@@ -559,7 +569,8 @@ class PeopleTracker:
                      + q * dt**3 / 3.0 * np.eye(2) + self._P[t, :2, :2])  # fmt: skip
                 y = self._x[t, :2] - xp
                 d2 = float(y @ np.linalg.solve(S, y))
-                if d2 <= p.gate:
+                near = p.relink_max_jump is None or math.hypot(*y) <= p.relink_max_jump
+                if d2 <= p.gate and near:
                     pairs.append((d2, t, k))
         used_t, used_k = set(), set()
         for _, t, k in sorted(pairs):

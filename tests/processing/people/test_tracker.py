@@ -101,6 +101,23 @@ def test_a_track_found_again_within_relink_time_keeps_its_id():
         TrackerParams(relink_time=-1.0)
 
 
+def test_a_relink_must_lie_within_relink_max_jump_of_the_prediction():
+    """After 2 s of coasting the gate of a loose track spans metres; somebody appearing 2 m
+    beside the prediction is another person when ``relink_max_jump`` says so."""
+    before = line([0.0, 0.0], [1.0, 0.0], 20)
+    after = line([4.0, 2.0], [1.0, 0.0], 30)  # the prediction is at (4, 0) at frame 40
+    truth = np.concatenate((before, np.full((20, 2), np.nan), after))[:, None]
+    ids = {}
+    for jump in (None, 1.0):
+        params = TrackerParams(max_misses=5, relink_time=3.0, accel_noise=3.0,
+                               relink_max_jump=jump)  # fmt: skip
+        _, tracks = run(truth, params=params)
+        ids[jump] = [t.id for t in tracks]
+    assert ids == {None: [1], 1.0: [2]}
+    with pytest.raises(ValueError, match="relink_max_jump"):
+        TrackerParams(relink_max_jump=0.0)
+
+
 def test_clutter_does_not_confirm_tracks():
     truth = line([0.0, 0.0], [0.8, 0.0], 50)[:, None, :]
     m, _ = run(truth, clutter=3, seed=1)
