@@ -20,6 +20,7 @@ __all__ = [
     "Segment",
     "cartesian_to_polar",
     "polar_to_cartesian",
+    "sweep_poses",
     "wrap_angle",
 ]
 
@@ -205,6 +206,45 @@ class Pose2D:
             and abs(self.y - other.y) <= atol
             and abs(wrap_angle(self.theta - other.theta)) <= atol
         )
+
+
+def sweep_poses(start: Pose2D, end: Pose2D, n: int) -> np.ndarray:
+    """Sensor poses of the ``n`` beams of a sweep taken while moving from ``start`` to ``end``.
+
+    The sensor moves at constant velocity over the sweep: beam ``i`` is at the fraction
+    ``i / (n - 1)`` of the way from ``start`` (the first beam's pose) to ``end`` (the last
+    beam's), linear in x, y and the wrapped heading (`Pose2D.interpolate`). Casting or
+    projecting each beam from its own pose corrects the motion distortion of a scan taken
+    while moving (deskewing).
+
+    Parameters
+    ----------
+    start, end : Pose2D
+        Sensor poses at the first and the last beam.
+    n : int
+        Number of beams, >= 1.
+
+    Returns
+    -------
+    numpy.ndarray, shape (n, 3)
+        ``[x, y, theta]`` per beam, metres and radians (theta wrapped to (-pi, pi]).
+
+    Examples
+    --------
+    >>> sweep_poses(Pose2D(0.0, 0.0, 3.0), Pose2D(1.0, 0.0, -2.9), 3).round(3).tolist()
+    [[0.0, 0.0, 3.0], [0.5, 0.0, -3.092], [1.0, 0.0, -2.9]]
+    """
+    for name, pose in (("start", start), ("end", end)):
+        if not isinstance(pose, Pose2D):
+            raise TypeError(f"{name} must be a Pose2D, got {type(pose).__name__}")
+    if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
+        raise ValueError(f"n must be an int >= 1, got {n!r}")
+    s = np.arange(n) / max(n - 1, 1)
+    out = np.empty((n, 3))
+    out[:, 0] = start.x + s * (end.x - start.x)
+    out[:, 1] = start.y + s * (end.y - start.y)
+    out[:, 2] = wrap_angle(start.theta + s * wrap_angle(end.theta - start.theta))
+    return out
 
 
 def polar_to_cartesian(ranges, angles, pose: Pose2D | None = None) -> np.ndarray:

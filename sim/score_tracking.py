@@ -46,15 +46,20 @@ scan's middle beam (the per-beam truth; constant for a sensor that stands still)
 sensor (``moving=True``): the background model is replaced by a
 `processing.people.MapStaticMask` of the world's map (walls, obstacle edges, circular
 obstacles as polygons: `sim.score_localization.map_from_world`); tracking runs in the
-**odometry frame** (the pipeline gets the sensor's odometry pose at the middle beam:
-``odometry @ sensor_mount``), and the map mask gets that pose carried into the map frame by the
-scan's true ``world_from_odometry`` correction, as a localiser would provide it (perfect
-localisation is assumed: this scores the people pipeline, not localisation). The outputs
-are mapped to the world with the same correction.
+**odometry frame**: the pipeline gets the sensor's odometry poses (``odometry @
+sensor_mount``, interpolated between odometry updates) at the first and the last beam and
+deskews the sweep with them (`processing.people.StationaryPipeline.update` with
+``end_pose``: turning at 0.5 rad/s, a single pose for the whole sweep put the walls 2.5 cm
+per metre of range off, and their readings became false legs: MOTA 0.41 and 0.45 against
+0.69 and 0.73, seeds 0-1, 90 s); the map mask gets those poses carried into the map frame by
+the scan's true ``world_from_odometry`` correction, as a localiser would provide it
+(perfect localisation is assumed: this scores the people pipeline, not localisation). The
+outputs are mapped to the world with the same correction. A tracker of your own gets the
+odometry pose of the middle beam.
 
 Scans of the background's training span give no output and are not scored. `score_scenario`
 runs the same while simulating; as ``tf`` would, a scan of a moving sensor waits for the
-odometry update after its middle beam, so both give the same report.
+odometry update after its last beam, so both give the same report.
 
 Ground truth per scan
 ---------------------
@@ -777,8 +782,13 @@ class _LocalisedMask:
         self.mask = mask
         self.world_from_odom = Pose2D()
 
-    def __call__(self, scan: Scan, pose: Pose2D) -> np.ndarray:
-        return self.mask(scan, self.world_from_odom @ pose)
+    def __call__(self, scan: Scan, pose) -> np.ndarray:
+        """``pose``: the sensor's odometry pose, or the (N, 3) odometry poses of the beams."""
+        c = self.world_from_odom
+        if isinstance(pose, Pose2D):
+            return self.mask(scan, c @ pose)
+        beams = np.column_stack((c.transform(pose[:, :2]), pose[:, 2] + c.theta))
+        return self.mask(scan, beams)
 
 
 class _OracleLegs:
@@ -833,8 +843,13 @@ class _Scorer:
         self.frames: dict[str, list[dict]] = {"truth": [], "legs": [], "people": [], "tracks": []}
 
     def add(self, scan: Scan, truth: BeamTruth, people: PeopleState,
-            odometry: Pose2D | None = None) -> PipelineOutput:
-        """Process one scan; ``people`` at the middle beam; ``odometry``: sensor, odom frame."""
+            odometry: Pose2D | None = None, sweep: tuple[Pose2D, Pose2D] | None = None
+            ) -> PipelineOutput:
+        """Process one scan; ``people`` at the middle beam.
+
+        ``odometry``: the sensor's odometry pose at the middle beam; ``sweep``: at the first
+        and the last beam (the pipeline deskews the scan with them).
+        """
         mid = (len(scan) - 1) // 2
         sensor = Pose2D.from_array(truth.sensor_pose[mid])
         if self.mask is not None:
@@ -847,7 +862,12 @@ class _Scorer:
         if self.oracle is not None:
             self.oracle.truth = (truth, people, to_world.inverse())
         t0 = time.perf_counter()
-        out = self.pipe.update(scan) if self.mask is None else self.pipe.update(scan, odometry)
+        if self.mask is None:
+            out = self.pipe.update(scan)
+        elif sweep is not None and isinstance(self.pipe, StationaryPipeline):
+            out = self.pipe.update(scan, sweep[0], end_pose=sweep[1])
+        else:
+            out = self.pipe.update(scan, odometry)
         self.seconds += time.perf_counter() - t0
         if not isinstance(out, PipelineOutput):
             out = _tracker_output(out, scan, self.n_scans)
@@ -1269,10 +1289,12 @@ def score_tracking(recording: Recording, *, params: PipelineParams | None = None
         a = recording.people_state(j)
         people = a if j + 1 >= times.size else interpolate_people(
             a, recording.people_state(j + 1), t)
-        odom = None
+        odom = sweep = None
         if moving:
-            odom = Pose2D.from_array(odometry_at(recording, [t])[0]) @ mount
-        scorer.add(recording.scan(i), truth, people, odom)
+            at = odometry_at(recording, [t, truth.beam_time[0], truth.beam_time[-1]])
+            odom, first, last = (Pose2D.from_array(a) @ mount for a in at)
+            sweep = (first, last)
+        scorer.add(recording.scan(i), truth, people, odom, sweep)
     return scorer.report()
 
 
@@ -1324,13 +1346,18 @@ def score_scenario(scenario: Scenario, *, params: PipelineParams | None = None,
         states.append(sim.crowd.truth())
         if k % every == 0:
             knots.append((sim.time, sim.odometry.pose))
-        # As tf does, a scan waits for the odometry update after its middle beam.
-        while pending and (not moving or pending[0].truth.beam_time[mid] <= knots[-1][0]
+        # As tf does, a scan waits for the odometry update after its last beam.
+        while pending and (not moving or pending[0].truth.beam_time[-1] <= knots[-1][0]
                            or k == steps):
-            sweep = pending.popleft()
-            t = float(sweep.truth.beam_time[mid])
-            odom = _odometry(knots, t) @ sim.mount if moving else None
-            scorer.add(sweep.scan, sweep.truth, _state_at(states, t), odom)
+            scan, truth = pending[0].scan, pending[0].truth
+            pending.popleft()
+            t = float(truth.beam_time[mid])
+            odom = sweep = None
+            if moving:
+                odom, first, last = (_odometry(knots, float(b)) @ sim.mount
+                                     for b in (t, truth.beam_time[0], truth.beam_time[-1]))
+                sweep = (first, last)
+            scorer.add(scan, truth, _state_at(states, t), odom, sweep)
         if progress is not None:
             progress(k / steps)
     return scorer.report()

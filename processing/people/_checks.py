@@ -24,6 +24,7 @@ __all__ = [
     "check_range",
     "check_scan",
     "check_stamp",
+    "check_sweep_pose",
     "readonly",
 ]
 
@@ -64,6 +65,27 @@ def check_pose(pose, name: str = "pose") -> Pose2D:
         raise TypeError(f"{name} must be a processing.types.Pose2D or None, got "
                         f"{type(pose).__name__}")  # fmt: skip
     return pose
+
+
+def check_sweep_pose(pose, n: int, name: str = "pose") -> Pose2D | np.ndarray:
+    """``pose`` as a `Pose2D` (identity for ``None``), or as the poses of a sweep's ``n`` beams.
+
+    An array must be finite with shape ``(n, 3)``: ``[x, y, theta]`` of each beam (e.g.
+    `processing.types.sweep_poses`); it is returned read-only as float64.
+    """
+    if pose is None or isinstance(pose, Pose2D):
+        return check_pose(pose, name)
+    try:
+        a = np.array(pose, dtype=np.float64)
+    except (TypeError, ValueError):
+        a = None
+    if a is None or a.ndim != 2:
+        raise TypeError(f"{name} must be a processing.types.Pose2D, None or an ({n}, 3) array "
+                        f"of beam poses, got {type(pose).__name__}")  # fmt: skip
+    if a.shape != (n, 3) or not np.isfinite(a).all():
+        raise ValueError(f"{name} must be a Pose2D or a finite ({n}, 3) array of beam poses "
+                         f"[x, y, theta], got shape {a.shape}")  # fmt: skip
+    return readonly(a)
 
 
 def check_points(points, name: str) -> np.ndarray:

@@ -11,6 +11,11 @@ so any valid reading on it is foreground.
 
 `MapStaticMask` is the callable ``static_mask(scan, pose) -> bool mask`` that
 `processing.people.pipeline.StationaryPipeline` takes in place of its background model.
+``pose`` is the sensor pose of the whole scan, or the pose of each beam (``(N, 3)``, e.g.
+`processing.types.sweep_poses`): the sensor of a scan taken while turning points elsewhere
+at each beam (at 0.5 rad/s over a 50 ms sweep the first and the last beam are 1.4 degrees
+apart, 2.5 cm per metre of range), and a wall cast from a single pose is off by that much,
+its readings foreground.
 """
 
 from __future__ import annotations
@@ -20,8 +25,8 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from processing.geometry import SegmentIndex, build_segment_index, cast_scan
-from processing.people._checks import check_pose, check_positive, check_scan
+from processing.geometry import SegmentIndex, build_segment_index, cast_rays, cast_scan
+from processing.people._checks import check_positive, check_scan, check_sweep_pose
 from processing.types import Pose2D, Scan
 
 __all__ = ["MapStaticMask"]
@@ -65,14 +70,19 @@ class MapStaticMask:
         for name in ("sigma", "k", "range_max"):
             object.__setattr__(self, name, check_positive(getattr(self, name), name))
 
-    def expected(self, scan: Scan, pose: Pose2D | None = None) -> np.ndarray:
-        """Ranges the map predicts for the scan's beams from ``pose``, metres, shape (N,)."""
+    def expected(self, scan: Scan, pose=None) -> np.ndarray:
+        """Ranges the map predicts for the scan's beams from ``pose``, metres, shape (N,).
+
+        ``pose``: a `Pose2D` for the whole scan, or the ``(N, 3)`` poses of its beams.
+        """
         check_scan(scan)
-        pose = check_pose(pose)
+        pose = check_sweep_pose(pose, len(scan))
         if len(scan) == 0:
             return np.empty(0)
         rmax = scan.range_max if math.isfinite(scan.range_max) else self.range_max
-        return cast_scan(pose, scan.angles, rmax, index=self.index).ranges
+        if isinstance(pose, Pose2D):
+            return cast_scan(pose, scan.angles, rmax, index=self.index).ranges
+        return cast_rays(pose[:, :2], pose[:, 2] + scan.angles, rmax, index=self.index).ranges
 
     def __call__(self, scan: Scan, pose: Pose2D | None = None) -> np.ndarray:
         """Static mask, shape (N,) bool: True unless the reading is valid and in front of the map.
@@ -81,8 +91,9 @@ class MapStaticMask:
         ----------
         scan : Scan
             The scan.
-        pose : Pose2D, optional
-            Sensor pose in the map frame (identity when omitted).
+        pose : Pose2D or array_like of shape (N, 3), optional
+            Sensor pose in the map frame (identity when omitted), or the pose ``[x, y,
+            theta]`` of each beam.
         """
         e = self.expected(scan, pose)
         with np.errstate(invalid="ignore"):

@@ -14,7 +14,10 @@
    track jointly before the leftovers are paired (`PeopleTracker.update_legs`).
 
 Every stage takes the optional sensor pose, so clusters, legs, people and tracks are in the
-pose's parent frame (odometry frame) when one is given, in the sensor frame otherwise.
+pose's parent frame (odometry frame) when one is given, in the sensor frame otherwise. A scan
+taken while moving is deskewed when the pose of its last beam is given too (``end_pose``):
+each beam then gets its own pose (`processing.types.sweep_poses`), for the static mask and
+for the points of the clusters.
 
 Bad input: an empty scan, a scan whose beam count changes after training, or a stamp that
 goes back raise `ValueError` with a message saying which; an all-``inf`` or all-``nan``
@@ -42,7 +45,7 @@ from processing.people.pairing import PairingParams, PersonDetections, pair_legs
 from processing.people.segmentation import Clusters, cluster_scan
 from processing.people.sight import line_of_sight
 from processing.people.tracker import PeopleTracker, Track, TrackerParams
-from processing.types import Pose2D, Scan
+from processing.types import Pose2D, Scan, sweep_poses
 
 __all__ = ["PipelineOutput", "PipelineParams", "StationaryPipeline"]
 
@@ -155,7 +158,9 @@ class StationaryPipeline:
         Parameters of all stages (defaults: ``PipelineParams()``).
     static_mask : callable, optional
         ``static_mask(scan, pose) -> bool array of shape (N,)``, True for readings explained
-        by the static scene; replaces the background model (for a moving sensor).
+        by the static scene; replaces the background model (for a moving sensor). ``pose``
+        is the `Pose2D` given to `update`, or with its ``end_pose`` the ``(N, 3)`` poses of
+        the beams (as `processing.people.MapStaticMask` takes them).
     leg_detector : callable, optional
         ``leg_detector(clusters, scan, pose) -> LegDetections``: replaces `detect_legs`
         (e.g. a learned classifier of the clusters; `sim.score_tracking` plugs in the
@@ -224,7 +229,8 @@ class StationaryPipeline:
         self._background.reset()
         self._tracker.reset()
 
-    def update(self, scan: Scan, pose: Pose2D | None = None) -> PipelineOutput:
+    def update(self, scan: Scan, pose: Pose2D | None = None, *,
+               end_pose: Pose2D | None = None) -> PipelineOutput:
         """Process one scan.
 
         Parameters
@@ -232,7 +238,13 @@ class StationaryPipeline:
         scan : Scan
             The next scan (stamps must not go back).
         pose : Pose2D, optional
-            Sensor pose in the tracking frame (identity when omitted).
+            Sensor pose in the tracking frame (identity when omitted); with ``end_pose``, the
+            pose at the scan's first beam.
+        end_pose : Pose2D, optional
+            Sensor pose at the scan's last beam, in the tracking frame: the sweep is deskewed
+            (each beam gets its pose from `processing.types.sweep_poses`; the static mask
+            gets those ``(N, 3)`` poses, the leg detector and the line of sight the middle
+            beam's).
 
         Returns
         -------
@@ -248,9 +260,15 @@ class StationaryPipeline:
             When the ``leg_detector`` returns anything but `LegDetections`.
         """
         check_scan(scan)
+        if end_pose is not None and pose is None:
+            raise ValueError("end_pose needs pose, the sensor pose at the scan's first beam")
         pose = check_pose(pose)
         if len(scan) == 0:
             raise ValueError("scan has no beams; the people pipeline needs at least one beam")
+        sweep = pose
+        if end_pose is not None:
+            sweep = sweep_poses(pose, check_pose(end_pose, "end_pose"), len(scan))
+            pose = Pose2D.from_array(sweep[(len(scan) - 1) // 2])
         p = self._params
         if self._static_mask is None:
             if not self._background.is_trained:
@@ -258,7 +276,7 @@ class StationaryPipeline:
                 return self._empty(scan, pose)
             fg = self._background.update(scan)
         else:
-            static = np.asarray(self._static_mask(scan, pose))
+            static = np.asarray(self._static_mask(scan, sweep))
             if static.shape != (len(scan),) or static.dtype != np.bool_:
                 raise ValueError(
                     f"static_mask must return a bool array of shape ({len(scan)},), got "
@@ -269,7 +287,7 @@ class StationaryPipeline:
         if p.drop_shadows:
             fg = fg & ~_shadow_points(scan, p.cluster_max_dist)
         fg = readonly(fg)
-        clusters = cluster_scan(scan, fg, p.cluster_max_dist, pose=pose)
+        clusters = cluster_scan(scan, fg, p.cluster_max_dist, pose=sweep)
         if self._leg_detector is None:
             legs = detect_legs(clusters, p.legs)
         else:

@@ -21,7 +21,7 @@ from dataclasses import dataclass
 import numpy as np
 from numba import njit
 
-from processing.people._checks import check_pose, check_positive, check_scan, readonly
+from processing.people._checks import check_positive, check_scan, check_sweep_pose, readonly
 from processing.types import Pose2D, Scan
 
 __all__ = ["Clusters", "cluster_scan", "group_consecutive"]
@@ -170,8 +170,10 @@ def cluster_scan(
         (`Scan.valid` false) are never clustered.
     max_dist : float
         Largest distance between consecutive points of one cluster, metres, > 0.
-    pose : Pose2D, optional
-        Sensor pose; points are given in its parent frame (sensor frame when omitted).
+    pose : Pose2D or array_like of shape (N, 3), optional
+        Sensor pose; points are given in its parent frame (sensor frame when omitted). An
+        array gives each beam its own pose ``[x, y, theta]`` (a sweep taken while moving,
+        `processing.types.sweep_poses`); the clusters' ``origin`` is then the middle beam's.
 
     Returns
     -------
@@ -193,8 +195,8 @@ def cluster_scan(
     """
     check_scan(scan)
     max_dist = check_positive(max_dist, "max_dist")
-    pose = check_pose(pose)
     n = len(scan)
+    pose = check_sweep_pose(pose, n)
     sel = scan.valid
     if mask is not None:
         m = np.asarray(mask)
@@ -211,7 +213,7 @@ def cluster_scan(
         beams = np.roll(beams, -start)
         pts = np.roll(pts, -start, axis=0)
     offsets = (bounds - start).astype(np.int64)
-    origin = np.array([pose.x, pose.y])
+    origin = np.array([pose.x, pose.y]) if isinstance(pose, Pose2D) else pose[(n - 1) // 2, :2]
     x = np.ascontiguousarray(pts[:, 0])
     y = np.ascontiguousarray(pts[:, 1])
     width, diameter, mean_range, cx, cy = _cluster_stats(x, y, origin[0], origin[1], offsets)
@@ -229,10 +231,12 @@ def cluster_scan(
     )
 
 
-def _points(scan: Scan, beams: np.ndarray, pose: Pose2D) -> np.ndarray:
+def _points(scan: Scan, beams: np.ndarray, pose) -> np.ndarray:
+    """Points of ``beams`` seen from ``pose`` (a `Pose2D`, or (N, 3) poses of the beams)."""
     r = scan.ranges[beams]
-    a = scan.angles[beams] + pose.theta
+    x, y, th = (pose.x, pose.y, pose.theta) if isinstance(pose, Pose2D) else pose[beams].T
+    a = scan.angles[beams] + th
     out = np.empty((beams.size, 2))
-    out[:, 0] = pose.x + r * np.cos(a)
-    out[:, 1] = pose.y + r * np.sin(a)
+    out[:, 0] = x + r * np.cos(a)
+    out[:, 1] = y + r * np.sin(a)
     return out

@@ -12,6 +12,7 @@ from processing.types import (
     Segment,
     cartesian_to_polar,
     polar_to_cartesian,
+    sweep_poses,
     wrap_angle,
 )
 
@@ -196,3 +197,26 @@ def test_line_transform_matches_point_transform(pose, rho, alpha):
     pts = line.project(np.array([[0.0, 0.0], [5.0, -3.0]])) + 0.0
     moved = line.transformed(pose)
     np.testing.assert_allclose(moved.distance(pose.transform(pts)), 0.0, atol=1e-7)
+
+
+@settings(deadline=None, max_examples=50)
+@given(poses, poses, st.integers(1, 40))
+def test_sweep_poses_run_from_the_first_beam_to_the_last(start, end, n):
+    p = sweep_poses(start, end, n)
+    assert p.shape == (n, 3)
+    assert Pose2D.from_array(p[0]).is_close(start, atol=1e-9)
+    if n > 1:
+        assert Pose2D.from_array(p[-1]).is_close(end, atol=1e-6)
+    for i in (0, n // 2, n - 1):  # each beam on the way, as Pose2D.interpolate has it
+        ref = start.interpolate(end, i / max(n - 1, 1))
+        assert Pose2D.from_array(p[i]).is_close(ref, atol=1e-6)
+    assert np.all((p[:, 2] > -math.pi) & (p[:, 2] <= math.pi))
+
+
+def test_sweep_poses_refuse_bad_arguments():
+    with pytest.raises(TypeError, match="start must be a Pose2D"):
+        sweep_poses((0, 0, 0), Pose2D(), 3)
+    with pytest.raises(TypeError, match="end must be a Pose2D"):
+        sweep_poses(Pose2D(), None, 3)
+    with pytest.raises(ValueError, match="n must be an int >= 1"):
+        sweep_poses(Pose2D(), Pose2D(), 0)

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from processing.geometry import cast_rays
 from processing.metrics import detection_report, evaluate_mot
 from processing.people import (
     BackgroundParams,
@@ -13,8 +14,15 @@ from processing.people import (
     PipelineParams,
     StationaryPipeline,
 )
-from processing.types import Pose2D, Scan
-from tests.processing.people._scenes import ROOM, Walker, beam_angles, make_scan
+from processing.types import Pose2D, Scan, sweep_poses
+from tests.processing.people._scenes import (
+    INDEX,
+    LEG_RADIUS,
+    ROOM,
+    Walker,
+    beam_angles,
+    make_scan,
+)
 
 DT = 0.1
 WALKERS = [
@@ -82,6 +90,55 @@ def test_moving_sensor_with_a_map_mask_gives_detections_in_the_map_frame():
     assert max(errs) < 0.2
     conf = [t for t in pipe.tracker.tracks() if t.confirmed]
     assert len(conf) == 1 and np.hypot(*(conf[0].position - w.centre(DT * 29))) < 0.2
+
+
+def turning_sweep(start: Pose2D, end: Pose2D, legs, n=720):
+    """A scan taken while the sensor moved from ``start`` to ``end`` over the sweep: each beam
+    cast from its own pose (as the simulator's lidar does)."""
+    poses = sweep_poses(start, end, n)
+    a = beam_angles(n)
+    circles = np.column_stack((legs, np.full(len(legs), LEG_RADIUS)))
+    r = cast_rays(poses[:, :2], poses[:, 2] + a, 30.0, index=INDEX, circles=circles).ranges
+    return Scan(r, a, range_max=30.0), poses
+
+
+def test_the_map_mask_of_a_turning_sensor_needs_the_pose_of_every_beam():
+    mask = MapStaticMask(ROOM, sigma=0.02)
+    start, end = Pose2D(1.0, 0.0, 0.0), Pose2D(1.05, 0.0, 0.1)  # 0.1 rad over the sweep
+    scan, poses = turning_sweep(start, end, np.empty((0, 2)))
+    single = ~mask(scan, Pose2D.from_array(poses[(len(scan) - 1) // 2]))
+    assert single.sum() > 20  # walls cast from one pose: in front of the map, foreground
+    assert not (~mask(scan, poses)).any()  # each beam from its own pose: all static
+    np.testing.assert_allclose(mask.expected(scan, poses), scan.ranges, atol=1e-9)
+    with pytest.raises(ValueError, match=r"finite \(720, 3\) array of beam poses"):
+        mask(scan, poses[:10])
+
+
+def test_the_pipeline_deskews_a_sweep_with_its_end_pose():
+    legs = np.array([[6.0, 0.7], [6.0, 1.3]])
+    start, end = Pose2D(1.0, 0.0, 0.0), Pose2D(1.05, 0.0, 0.1)
+    scan, _ = turning_sweep(start, end, legs)
+    mid = Pose2D.from_array(sweep_poses(start, end, len(scan))[(len(scan) - 1) // 2])
+    skewed = StationaryPipeline(static_mask=MapStaticMask(ROOM, sigma=0.02)).update(scan, mid)
+    out = StationaryPipeline(static_mask=MapStaticMask(ROOM, sigma=0.02)).update(
+        scan, start, end_pose=end)
+    # Walls cast from one pose are foreground, and the legs seen from it are off.
+    assert skewed.foreground.sum() > out.foreground.sum() + 100
+
+    def leg_error(o):
+        return np.hypot(*(np.sort(o.legs.positions, axis=0) - legs).T).max()
+
+    assert len(out.legs) == 2 and np.allclose(out.clusters.origin, mid.position)
+    assert leg_error(out) < 0.005 < 0.02 < leg_error(skewed)
+    # Without motion, the end pose changes nothing.
+    still = make_scan(0.0, legs, pose=start)
+    a = StationaryPipeline(static_mask=MapStaticMask(ROOM)).update(still, start)
+    b = StationaryPipeline(static_mask=MapStaticMask(ROOM)).update(still, start, end_pose=start)
+    np.testing.assert_array_equal(a.legs.positions, b.legs.positions)
+    with pytest.raises(ValueError, match="end_pose needs pose"):
+        StationaryPipeline().update(still, end_pose=start)
+    with pytest.raises(TypeError, match="end_pose must be a processing.types.Pose2D"):
+        StationaryPipeline().update(still, start, end_pose=(1.0, 0.0, 0.0))
 
 
 def test_map_mask_marks_readings_in_front_of_the_map():

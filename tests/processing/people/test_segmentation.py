@@ -79,3 +79,22 @@ def test_validation():
         cluster_scan(s, max_dist=0.0)
     with pytest.raises(TypeError, match="pose must be a processing.types.Pose2D"):
         cluster_scan(s, pose=(0, 0, 0))
+    with pytest.raises(ValueError, match=r"finite \(2, 3\) array of beam poses"):
+        cluster_scan(s, pose=np.zeros((3, 3)))
+
+
+def test_each_beam_may_have_its_own_pose():
+    """A sweep taken while moving: points from each beam's pose; the same poses everywhere
+    give what one pose gives."""
+    s = Scan.uniform(-0.1, 0.01, [2.0, 2.0, 2.0, 5.0, 5.0])
+    pose = Pose2D(1.0, 2.0, 0.5)
+    same = cluster_scan(s, max_dist=0.1, pose=np.tile(pose.as_array(), (5, 1)))
+    one = cluster_scan(s, max_dist=0.1, pose=pose)
+    np.testing.assert_array_equal(same.points, one.points)
+    np.testing.assert_array_equal(same.origin, one.origin)
+    beams = np.column_stack((np.arange(5.0), np.zeros(5), np.zeros(5)))  # 1 m further per beam
+    moved = cluster_scan(s, max_dist=0.1, pose=beams)
+    expected = s.points() + beams[:, :2]
+    np.testing.assert_allclose(moved.points, expected[moved.indices])
+    assert moved.origin.tolist() == [2.0, 0.0]  # the middle beam's
+    assert len(moved) == 5  # the beams' points are now a metre apart
