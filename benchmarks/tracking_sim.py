@@ -35,7 +35,8 @@ the scans; the scores come from the simulator's ground truth. Printed:
    complete (upper bound); its turning probabilities at the junction are compared with the
    world's branch probabilities;
 6. the moving-sensor variant: the robot patrols the hall's route, the map replaces the
-   background model and tracking runs in the odometry frame;
+   background model, each sweep is deskewed with the odometry of its first and last beam,
+   and tracking runs in the odometry frame;
 7. the **speed** of the whole stationary pipeline on simulated hall scans (811 beams, and
    their central 720), goal >= 200 scans/s.
 
@@ -516,7 +517,7 @@ def main(argv=None) -> int:
     moving = pick(moving=(True, False))
     if moving:
         print("6. moving sensor: the robot patrols the hall's route at 0.5 m/s; map mask, "
-              "tracking in the odometry frame")
+              "sweeps deskewed with the odometry, tracking in the odometry frame")
         print(seed_table(moving))
         print()
     print(f"7. speed: StationaryPipeline.update on simulated hall scans "
