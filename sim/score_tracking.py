@@ -49,11 +49,12 @@ obstacles as polygons: `sim.score_localization.map_from_world`); tracking runs i
 **odometry frame**: the pipeline gets the sensor's odometry poses (``odometry @
 sensor_mount``, interpolated between odometry updates) at the first and the last beam and
 deskews the sweep with them (`processing.people.StationaryPipeline.update` with
-``end_pose``: turning at 0.5 rad/s, a single pose for the whole sweep put the walls 2.5 cm
-per metre of range off, and their readings became false legs: MOTA 0.41 and 0.45 against
-0.69 and 0.73, seeds 0-1, 90 s); the map mask gets those poses carried into the map frame by
-the scan's true ``world_from_odometry`` correction, as a localiser would provide it
-(perfect localisation is assumed: this scores the people pipeline, not localisation). The
+``end_pose``: with a single pose for the whole sweep the walls are off by the rotation over
+the sweep, 2.5 cm per metre of range at 0.5 rad/s, and their readings became false legs:
+MOTA 0.41 and 0.45 against 0.70 and 0.73, seeds 0-1, 90 s); the map mask gets those poses
+carried into the map frame by the scan's true ``world_from_odometry`` correction, as a
+localiser would provide it (perfect localisation is assumed: this scores the people
+pipeline, not localisation). The
 outputs are mapped to the world with the same correction. A tracker of your own gets the
 odometry pose of the middle beam.
 
@@ -278,8 +279,8 @@ TRACKING_SCENARIO = Scenario(
 #:   id (``relink_time``: a track that died during an occlusion and was born again was the
 #:   largest class of identity switches), when it lies within 3 m of the old track's
 #:   constant-velocity prediction (``relink_max_jump``: the gate alone, widened by seconds
-#:   of velocity uncertainty, relinked tracks up to 6-8 m away, most of them to another
-#:   person: IDF1 0.684 against 0.662 with 988 switches against 985, hall, seeds 0-4,
+#:   of velocity uncertainty, relinked tracks up to 6-8 m away, and those links cost
+#:   identity: IDF1 0.684 against 0.662 with 988 switches against 985, hall, seeds 0-4,
 #:   300 s; 2 m gave IDF1 0.693 but 1,000 switches);
 #: * line of sight: a track the scan sees through (every beam within 0.2 m of its bearing
 #:   returns from 0.5 m or more beyond it) for more than one scan since its last detection
