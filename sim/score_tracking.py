@@ -54,9 +54,8 @@ the sweep, 2.5 cm per metre of range at 0.5 rad/s, and their readings became fal
 MOTA 0.41 and 0.45 against 0.70 and 0.73, seeds 0-1, 90 s); the map mask gets those poses
 carried into the map frame by the scan's true ``world_from_odometry`` correction, as a
 localiser would provide it (perfect localisation is assumed: this scores the people
-pipeline, not localisation). The
-outputs are mapped to the world with the same correction. A tracker of your own gets the
-odometry pose of the middle beam.
+pipeline, not localisation). The outputs are mapped to the world with the same correction.
+A tracker of your own gets the odometry pose of the middle beam.
 
 Scans of the background's training span give no output and are not scored. `score_scenario`
 runs the same while simulating; as ``tf`` would, a scan of a moving sensor waits for the
