@@ -47,6 +47,7 @@ is a `PluginError` (a ValueError) at once, before anything runs.
 from __future__ import annotations
 
 import dataclasses
+import functools
 import importlib
 import inspect
 import logging
@@ -723,20 +724,27 @@ def _nanmedian(values) -> float:
 
 
 class _GuardedTracker:
-    """Passes ``update`` on to a user's tracker; what it raises is a `_StepError`."""
+    """Passes ``update`` on to a user's tracker; what it raises is a `_StepError`.
+
+    ``update`` has the signature of the tracker's own (``functools.wraps``), so that the
+    scorer sees whether it takes a sweep's ``end_pose``.
+    """
 
     def __init__(self, inner) -> None:
         self.inner = inner
         self.calls = 0
 
-    def update(self, scan, *pose):
-        i = self.calls
-        self.calls += 1
-        try:
-            return self.inner.update(scan, *pose)
-        except Exception as exc:  # a user's tracker may raise anything
-            raise _StepError(i, f"scan {i} (t = {scan.stamp:.3f} s): "
-                                f"{type(exc).__name__}: {exc}") from exc
+        @functools.wraps(inner.update)
+        def update(scan, *args, **kwargs):
+            i = self.calls
+            self.calls += 1
+            try:
+                return inner.update(scan, *args, **kwargs)
+            except Exception as exc:  # a user's tracker may raise anything
+                raise _StepError(i, f"scan {i} (t = {scan.stamp:.3f} s): "
+                                    f"{type(exc).__name__}: {exc}") from exc
+
+        self.update = update
 
 
 _STEP = re.compile(r"^(?:update|scan) (\d+)")

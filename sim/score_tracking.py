@@ -55,7 +55,8 @@ MOTA 0.41 and 0.45 against 0.70 and 0.73, seeds 0-1, 90 s); the map mask gets th
 carried into the map frame by the scan's true ``world_from_odometry`` correction, as a
 localiser would provide it (perfect localisation is assumed: this scores the people
 pipeline, not localisation). The outputs are mapped to the world with the same correction.
-A tracker of your own gets the odometry pose of the middle beam.
+A tracker of your own gets the odometry pose of the middle beam, or, when its ``update``
+takes an ``end_pose`` keyword, the poses of the first and the last beam as the pipeline does.
 
 Scans of the background's training span give no output and are not scored. `score_scenario`
 runs the same while simulating; as ``tf`` would, a scan of a moving sensor waits for the
@@ -120,6 +121,7 @@ exactly one leg visible.
 
 from __future__ import annotations
 
+import inspect
 import math
 import time
 from collections import deque
@@ -775,6 +777,14 @@ def _histories(ids: np.ndarray, positions: np.ndarray, min_points: int) -> dict[
 # -- the scorer ---------------------------------------------------------------------------------
 
 
+def _takes_end_pose(tracker) -> bool:
+    """Whether ``tracker.update`` takes a sweep's ``end_pose`` (and deskews with it)."""
+    try:
+        return "end_pose" in inspect.signature(tracker.update).parameters
+    except (TypeError, ValueError):  # no signature to read (e.g. a builtin)
+        return False
+
+
 class _LocalisedMask:
     """A `MapStaticMask` given odometry-frame poses, carried into the map by a correction."""
 
@@ -864,7 +874,7 @@ class _Scorer:
         t0 = time.perf_counter()
         if self.mask is None:
             out = self.pipe.update(scan)
-        elif sweep is not None and isinstance(self.pipe, StationaryPipeline):
+        elif sweep is not None and _takes_end_pose(self.pipe):
             out = self.pipe.update(scan, sweep[0], end_pose=sweep[1])
         else:
             out = self.pipe.update(scan, odometry)
@@ -1224,7 +1234,9 @@ def score_tracking(recording: Recording, *, params: PipelineParams | None = None
         A tracker to score instead of the pipeline (then ``params`` must be None), used
         as the pipeline is: ``tracker.update(scan)`` for a stationary sensor (tracks in the
         sensor frame), ``tracker.update(scan, pose)`` for a moving one (``pose``: the
-        sensor's odometry pose; tracks in the odometry frame; no map mask is given). It
+        sensor's odometry pose at the middle beam; tracks in the odometry frame; no map
+        mask is given), or ``tracker.update(scan, first, end_pose=last)`` when its
+        ``update`` takes ``end_pose`` (the poses of the first and the last beam). It
         returns a `PipelineOutput`, a sequence of tracks or an object with ``.tracks``: a
         track has an int ``id``, a finite ``position`` (2,) in metres and optionally
         ``velocity`` (2,) in m/s and ``confirmed`` (only confirmed tracks are scored); an

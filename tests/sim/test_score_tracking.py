@@ -305,6 +305,41 @@ def test_the_moving_sensor_variant_runs_in_the_odometry_frame():
     assert score_scenario(scenario, params=SHORT).mot == rep.mot
 
 
+def test_a_moving_trackers_update_gets_the_sweep_poses_when_it_takes_end_pose():
+    from processing.types import Pose2D
+    from sim.evaluate import _GuardedTracker
+
+    class Middle:
+        def __init__(self):
+            self.calls = []
+
+        def update(self, scan, pose):
+            self.calls.append(pose)
+            return []
+
+    class Sweep(Middle):
+        def update(self, scan, pose, *, end_pose=None):
+            self.calls.append((pose, end_pose))
+            return []
+
+    scenario = Scenario(world="hall", sensor=TRACKING_SENSOR, duration=2.0, seed=2,
+                        crowd=hall_crowd(3))
+    rec = run(scenario)
+    middle, sweep = Middle(), Sweep()
+    score_tracking(rec, tracker=middle)
+    score_tracking(rec, tracker=_GuardedTracker(sweep))  # the CLI's guard keeps the signature
+    assert len(middle.calls) == len(sweep.calls) == rec.num_scans
+    assert all(isinstance(p, Pose2D) for p in middle.calls)
+    first, last = zip(*sweep.calls, strict=True)
+    assert all(isinstance(p, Pose2D) for p in first + last)
+    # the robot drove: the first and last beams' poses differ, the middle one lies between
+    gap = [a.distance(b) for a, b in zip(first, last, strict=True)]
+    assert max(gap) > 0.01
+    k = int(np.argmax(gap))
+    mid = middle.calls[k]
+    assert mid.distance(first[k]) < gap[k] and mid.distance(last[k]) < gap[k]
+
+
 def test_bad_arguments_are_refused(recording):
     with pytest.raises(TypeError, match="recording must be a sim.recording.Recording"):
         score_tracking("run.npz")
