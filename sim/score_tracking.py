@@ -273,9 +273,12 @@ TRACKING_SCENARIO = Scenario(
 #:   switches, 0.3 m more false positives); no new track within 0.7 m of a
 #:   track (a single leg is up to half a step from its person), position noise 0.12 m for
 #:   two legs (their midpoint swings about 0.1 m about the body centre over a step) and
-#:   0.3 m for one, acceleration noise 0.3 m^2/s^3 (smooths over the step cycle), 4 of 6
-#:   scans to confirm, deleted beyond 0.6 m position sigma. Coasting longer (1.3-2 s, or
-#:   1.0 m position sigma) removed a few deaths but added more false positives than it saved;
+#:   0.3 m for one, acceleration noise 0.3 m^2/s^3 (smooths over the step cycle), 3 of 4
+#:   scans to confirm (4 of 6, chosen before the line of sight removed most false tracks,
+#:   left more people unconfirmed: MOTA 0.874, IDF1 0.684 and 988 switches against 0.877,
+#:   0.690 and 979, hall, seeds 0-4, 300 s), deleted beyond 0.6 m position sigma. Coasting
+#:   longer (1.3-2 s, or 1.0 m position sigma) removed a few deaths but added more false
+#:   positives than it saved;
 #:   instead a track confirmed within the gate of a track deleted up to 3 s before takes its
 #:   id (``relink_time``: a track that died during an occlusion and was born again was the
 #:   largest class of identity switches), when it lies within 3 m of the old track's
@@ -299,7 +302,7 @@ TRACKING_PARAMS = PipelineParams(
     legs=LegParams(min_points=1, count_factor=4.0),
     pairing=PairingParams(max_pair_distance=0.9),
     tracker=TrackerParams(accel_noise=0.3, measurement_sigma=0.12, single_leg_sigma=0.3,
-                          spawn_min_distance=0.7, confirm_hits=4, confirm_window=6,
+                          spawn_min_distance=0.7, confirm_hits=3, confirm_window=4,
                           max_misses=15, max_position_sigma=0.6, spawn_min_points=2,
                           relink_time=3.0, relink_max_jump=3.0, leg_offset_along=0.3,
                           leg_offset_across=0.22, max_seen_through=1, confirmed_first=True),
