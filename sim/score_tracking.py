@@ -847,6 +847,7 @@ class _Scorer:
         self.pipe = tracker if tracker is not None else StationaryPipeline(
             TRACKING_PARAMS if params is None else params, static_mask=self.mask,
             leg_detector=self.oracle)  # fmt: skip
+        self.deskews = _takes_end_pose(self.pipe)  # read the signature once, not per scan
         self.n_scans = 0
         self.scan_time = math.nan
         self.seconds = 0.0
@@ -877,7 +878,7 @@ class _Scorer:
         t0 = time.perf_counter()
         if self.mask is None:
             out = self.pipe.update(scan)
-        elif sweep is not None and _takes_end_pose(self.pipe):
+        elif sweep is not None and self.deskews:
             out = self.pipe.update(scan, sweep[0], end_pose=sweep[1])
         else:
             out = self.pipe.update(scan, odometry)

@@ -336,7 +336,8 @@ class BackgroundModel:
         self._counts.ravel()[flat] += 1
         self._sums.ravel()[flat] += rf
         self._sumsq.ravel()[flat] += rf * rf
-        np.minimum.at(self._first.ravel(), flat, self._n_train)
+        first = self._first.ravel()  # one reading per beam: each index once per scan
+        first[flat] = np.minimum(first[flat], self._n_train)
         self._last.ravel()[flat] = self._n_train
         self._n[beams] += 1
         self._s1[beams] += rf
